@@ -20,7 +20,7 @@ from collections.abc import Callable
 
 from onboard.link.commands import DuplicateGuard, command_key
 from onboard.link.hooks import AgentHooks
-from shared.protocol.mapping import Target, decode, encode_command
+from shared.protocol.mapping import COMMAND_BY_ID, Target, decode
 from shared.protocol.mavlink import MAVLinkMessage, mavlink2
 from shared.telemetry import (
     Abort,
@@ -36,12 +36,6 @@ from shared.telemetry import (
 )
 
 _log = logging.getLogger(__name__)
-
-#: COMMAND_LONG ids the mapping knows, and the command class their ACK names.
-_COMMAND_CLASS_BY_ID: dict[int, type[Command]] = {
-    int(encode_command(c, Target(0)).command): type(c)
-    for c in (Arm(), StartRun(), SetSpeed(0.0), SetTrackOffset(0.0))
-}
 
 
 def _unsupported_ack(command_id: int, target: Target) -> MAVLinkMessage:
@@ -127,7 +121,7 @@ class CommandHandler:
         cmd_id = int(msg.command)
         cmd = _as_command(decode(msg))
         if cmd is None:
-            cls = _COMMAND_CLASS_BY_ID.get(cmd_id)
+            cls = COMMAND_BY_ID.get(cmd_id)
             if cls is None:
                 self.counts["unsupported"] += 1
                 self._send_frame(_unsupported_ack(cmd_id, to))

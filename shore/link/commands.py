@@ -18,7 +18,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from shared.protocol.mapping import Target, encode_command
+from shared.protocol.mapping import COMMAND_IDS
 from shared.telemetry import Arm, Command, CommandAck, CommandResult, PrearmFailure
 
 #: Each pre-arm flag in words, for when the boat's own texts were lost.
@@ -49,7 +49,7 @@ _RESULT_WORDS: dict[CommandResult, str] = {
 
 def command_id(cmd: Command) -> int:
     """The MAVLink command id a command travels as (Arm, Disarm and Abort share one)."""
-    return int(encode_command(cmd, Target(0)).command)
+    return COMMAND_IDS[type(cmd)]
 
 
 def prearm_words(flags: PrearmFailure) -> list[str]:

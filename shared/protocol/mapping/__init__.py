@@ -48,6 +48,8 @@ from shared.protocol.mapping import commands, logs, parameters, streams, text
 from shared.protocol.mapping.codec import Codec, Target
 from shared.protocol.mapping.commands import (
     CMD_SET_TRACK_OFFSET,
+    COMMAND_BY_ID,
+    COMMAND_IDS,
     FORCE_DISARM_MAGIC,
     set_track_target_message,
 )
@@ -76,6 +78,8 @@ __all__ = [
     "ASCII_SPELLING",
     "CMD_SET_TRACK_OFFSET",
     "CODECS",
+    "COMMAND_BY_ID",
+    "COMMAND_IDS",
     "FORCE_DISARM_MAGIC",
     "LOG_DATA_CHUNK",
     "NAMED_VALUES",

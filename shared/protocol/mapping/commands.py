@@ -162,7 +162,7 @@ def _track_target_in(msg: MAVLinkMessage) -> SetTrackOffset | None:
 
 
 #: The COMMAND_LONG id of each command (arm, disarm and abort share one).
-_COMMAND_IDS: dict[type[Command], int] = {
+COMMAND_IDS: dict[type[Command], int] = {
     Arm: int(m.MAV_CMD_COMPONENT_ARM_DISARM),
     Disarm: int(m.MAV_CMD_COMPONENT_ARM_DISARM),
     Abort: int(m.MAV_CMD_COMPONENT_ARM_DISARM),
@@ -171,7 +171,7 @@ _COMMAND_IDS: dict[type[Command], int] = {
     SetTrackOffset: int(CMD_SET_TRACK_OFFSET),
 }
 #: The command class a COMMAND_ACK's id stands for (Arm for every COMPONENT_ARM_DISARM).
-_ACK_COMMANDS: dict[int, type[Command]] = {
+COMMAND_BY_ID: dict[int, type[Command]] = {
     int(m.MAV_CMD_COMPONENT_ARM_DISARM): Arm,
     int(m.MAV_CMD_MISSION_START): StartRun,
     int(m.MAV_CMD_DO_CHANGE_SPEED): SetSpeed,
@@ -180,7 +180,7 @@ _ACK_COMMANDS: dict[int, type[Command]] = {
 
 
 def _command_ack_out(v: CommandAck, to: Target | None) -> MAVLinkMessage:
-    command_id = _COMMAND_IDS.get(v.command)
+    command_id = COMMAND_IDS.get(v.command)
     if command_id is None:
         raise TypeError(f"not a command: {v.command!r}")
     t = to or Target(0, 0)
@@ -190,7 +190,7 @@ def _command_ack_out(v: CommandAck, to: Target | None) -> MAVLinkMessage:
 
 
 def _command_ack_in(msg: MAVLinkMessage) -> CommandAck | None:
-    cmd_cls = _ACK_COMMANDS.get(msg.command)
+    cmd_cls = COMMAND_BY_ID.get(msg.command)
     if cmd_cls is None:
         return None
     try:
