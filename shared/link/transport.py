@@ -412,16 +412,11 @@ class UdpTransport:
             total += len(self._stash[0])
             self._stash = None
         while total < MAX_READ_BYTES:
-            try:
-                data, raw = self._sock.recvfrom(MAX_DATAGRAM)
-            except (BlockingIOError, InterruptedError):
+            got = self._receive_one(self._sock)
+            if got is None:
                 break
-            except OSError as exc:  # e.g. ICMP port unreachable reported late
-                self._c.read_errors += 1
-                self._c.last_error = f"{self._name}: receive failed ({exc})"
-                break
-            out.append((data, (str(raw[0]), int(raw[1]))))
-            total += len(data)
+            out.append(got)
+            total += len(got[0])
         if out:
             self._source = out[-1][1]
             if not self._fixed and not self._confirmed:
@@ -462,15 +457,10 @@ class UdpTransport:
                 data, addr = self._stash
                 self._stash = None
             else:
-                try:
-                    data, raw = self._sock.recvfrom(MAX_DATAGRAM)
-                except (BlockingIOError, InterruptedError):
+                got = self._receive_one(self._sock)
+                if got is None:
                     break
-                except OSError as exc:  # e.g. ICMP port unreachable reported late
-                    self._c.read_errors += 1
-                    self._c.last_error = f"{self._name}: receive failed ({exc})"
-                    break
-                addr = (str(raw[0]), int(raw[1]))
+                data, addr = got
             if source is None:
                 source = addr
             elif addr != source:
@@ -489,6 +479,19 @@ class UdpTransport:
     def confirm_sender(self) -> None:
         if not self._fixed and self._source is not None:
             self.confirm(self._source)
+
+    def _receive_one(self, sock: socket.socket) -> tuple[bytes, Address] | None:
+        """One datagram waiting on ``sock`` and its source; None when none is (or the
+        receive failed: counted, and named in ``last_error``)."""
+        try:
+            data, raw = sock.recvfrom(MAX_DATAGRAM)
+        except (BlockingIOError, InterruptedError):
+            return None
+        except OSError as exc:  # e.g. ICMP port unreachable reported late
+            self._c.read_errors += 1
+            self._c.last_error = f"{self._name}: receive failed ({exc})"
+            return None
+        return data, (str(raw[0]), int(raw[1]))
 
     def write(self, frame: bytes) -> int:
         """Send one frame to every peer (:attr:`peers`); the bytes one copy took, or 0."""
