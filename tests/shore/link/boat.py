@@ -68,6 +68,17 @@ class Boat:
         return self.stderr_path.read_text()
 
 
+def wait_for(pred: object, timeout_s: float, what: str) -> None:
+    """Wait until ``pred()`` is true (checked every 20 ms) or fail naming ``what``."""
+    assert callable(pred)
+    deadline = time.monotonic() + timeout_s
+    tick = threading.Event()
+    while not pred():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"{what}: not within {timeout_s} s")
+        tick.wait(0.02)
+
+
 def boat_files(folder: Path, *, baud: int, udpout: bool) -> BoatFiles:
     """The shipped sim example at ``baud``; with ``udpout`` the boat sends to a station
     listening on ``files.port`` instead of listening there itself."""

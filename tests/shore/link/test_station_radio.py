@@ -11,7 +11,6 @@ and the last waits for the scheduled outage. Every wait is on an event or a cond
 from __future__ import annotations
 
 import threading
-import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,6 +30,7 @@ from tests.shore.link.boat import (
     held_ranges,
     overlaps,
     start_boat,
+    wait_for,
 )
 
 BAUD = 230_400
@@ -61,16 +61,6 @@ def _earlier_run_log(log_dir: Path) -> None:
             writer.write(name, *values)
     clock.set(steps[-1].t_s + 0.02)
     writer.close()
-
-
-def _wait_for(pred: object, timeout_s: float, what: str) -> None:
-    assert callable(pred)
-    deadline = time.monotonic() + timeout_s
-    tick = threading.Event()
-    while not pred():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"{what}: not within {timeout_s} s")
-        tick.wait(0.02)
 
 
 @pytest.fixture(scope="module")
@@ -133,7 +123,7 @@ def test_over_the_radio_an_arm_is_refused_with_the_pre_arm_reason(shore: Shore) 
 
 def test_radio_status_and_the_frame_counts_give_the_link_quality(shore: Shore) -> None:
     gs = shore.gs
-    _wait_for(lambda: gs.status().quality.frames_received >= 500, 60.0, "500 boat frames")
+    wait_for(lambda: gs.status().quality.frames_received >= 500, 60.0, "500 boat frames")
     q = gs.status().quality
     assert shore.radio and q.rssi is not None and q.noise is not None
     assert q.radio_age_s is not None and q.radio_age_s < 5.0
@@ -189,7 +179,7 @@ def test_the_scheduled_outage_takes_the_link_down_and_commands_raise_at_once(
     shore: Shore,
 ) -> None:
     gs = shore.gs
-    _wait_for(lambda: not gs.status().connected, OUTAGE_START_S + 60.0, "the outage")
+    wait_for(lambda: not gs.status().connected, OUTAGE_START_S + 60.0, "the outage")
     reason = gs.status().reason
     assert "no heartbeat from boat 2 for" in reason and "serial" in reason
     with pytest.raises(LinkDown) as exc:

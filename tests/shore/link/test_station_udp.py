@@ -39,6 +39,7 @@ from tests.shore.link.boat import (
     held_ranges,
     overlaps,
     start_boat,
+    wait_for,
 )
 
 #: The link's byte rate (link.baud): UDP on one machine carries far more than a radio, and a
@@ -61,17 +62,6 @@ class Shore:
     def values(self, kind: type) -> list[Received]:
         with self.lock:
             return [r for r in self.received if isinstance(r.value, kind)]
-
-
-def _wait_for(pred: object, timeout_s: float, what: str) -> None:
-    """Wait until ``pred()`` is true (checked every 20 ms) or fail naming ``what``."""
-    assert callable(pred)
-    deadline = time.monotonic() + timeout_s
-    tick = threading.Event()
-    while not pred():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"{what}: not within {timeout_s} s")
-        tick.wait(0.02)
 
 
 @pytest.fixture(scope="module")
@@ -151,9 +141,9 @@ def run_log(shore: Shore) -> LogEntry:
     arm = arm_when_ready(gs)
     assert arm.accepted, arm.reason
     mark = len(shore.values(Attitude))
-    _wait_for(lambda: len(shore.values(Attitude)) >= mark + 30, 30.0, "telemetry while armed")
+    wait_for(lambda: len(shore.values(Attitude)) >= mark + 30, 30.0, "telemetry while armed")
     assert gs.command(Disarm()).accepted
-    _wait_for(
+    wait_for(
         lambda: gs.status().heartbeat == Heartbeat(RunState.DISARMED, StopReason.OPERATOR_DISARM),
         10.0,
         "the boat disarmed",
@@ -257,10 +247,10 @@ def test_a_restarted_shore_is_never_taken_for_a_replay(shore: Shore, tmp_path: P
     shore.gs.subscribe(lambda r: health.append(r.value) if isinstance(r.value, Health) else None)
     with shore.gs as forgetful:
         assert forgetful.wait_connected(30.0)  # it hears the boat...
-        _wait_for(lambda: bool(health), 10.0, "the boat's SYS_STATUS")
+        wait_for(lambda: bool(health), 10.0, "the boat's SYS_STATUS")
         errors_before = health[-1].link_errors
         with pytest.raises(CommandTimeout) as exc:
             forgetful.command(SetSpeed(0.6), timeout_s=1.5)  # ...but the boat does not hear it
         assert exc.value.tries >= 2
         # the boat counted the refused frames (SYS_STATUS errors_comm)
-        _wait_for(lambda: health[-1].link_errors > errors_before, 10.0, "the boat's refusal count")
+        wait_for(lambda: health[-1].link_errors > errors_before, 10.0, "the boat's refusal count")
