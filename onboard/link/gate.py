@@ -154,7 +154,10 @@ class Gate:
             self._tell(Severity.WARNING, text)
 
     def bad_input(self, nbytes: int, runs: int, origin: Address | None, now_s: float) -> None:
-        self.audit.bad_input(nbytes, runs, where(origin, None), now_s)
+        """Bytes the framing dropped from ``origin`` (nothing to do, and no words made, for
+        the clean reads of every step)."""
+        if nbytes > 0:
+            self.audit.bad_input(nbytes, runs, where(origin, None), now_s)
 
     # -- inside -------------------------------------------------------------------------------
 
