@@ -7,7 +7,9 @@ agent then asks :func:`judge_profile_change` whether to adopt it:
 - never the servo controller's wiring (``SRV_CH``, ``ESC_CH``): that changes in the
   configuration file, with a restart;
 - the servo and ESC calibration (``SRV_*``, ``ESC_*``) at once: the servo driver adopts it and
-  sends the new neutral;
+  sends the new neutral; but whether the ESC may reverse (``ESC_REVERSE``) also decides how
+  the model stops (the braking table or the coast, stopping.py), the tank-end room and the
+  dead-reckoned stop, so it needs the rebuild too;
 - the gains and the link's own settings (``SPD_*``, ``TRK_*``, ``LINK_*``) live, by the pilot;
 - anything else (the hull, the estimator, the failsafes...) needs the estimators and the model
   quantities rebuilt: :class:`PendingRebuild` waits until the shore has been quiet for
@@ -40,6 +42,10 @@ CALIBRATION_PREFIXES = ("SRV_", "ESC_")
 #: Parameters refused over the link: the servo controller's wiring changes in the file,
 #: with a restart.
 FILE_ONLY_PARAMS = ("SRV_CH", "ESC_CH")
+#: Calibration parameters that also need the rebuild: the ESC's reverse chooses the stopping
+#: model (the simulated braking stops, or the coast on R'_0) the tank-end failsafe and the
+#: dead-reckoned stop are built on.
+REBUILD_CALIBRATION_PARAMS = ("ESC_REVERSE",)
 
 
 def changed_params(old: ModelProfile, new: ModelProfile) -> dict[str, float]:
@@ -83,7 +89,10 @@ def judge_profile_change(
             f"{', '.join(fixed)}: the servo controller's wiring changes in the "
             "configuration file, with a restart"
         )
-    rebuild = any(not p.startswith(LIVE_PREFIXES + CALIBRATION_PREFIXES) for p in changes)
+    rebuild = any(
+        p in REBUILD_CALIBRATION_PARAMS or not p.startswith(LIVE_PREFIXES + CALIBRATION_PREFIXES)
+        for p in changes
+    )
     return ProfileChange(changes, new.actuators != old.actuators, rebuild)
 
 

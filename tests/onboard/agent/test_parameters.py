@@ -53,6 +53,16 @@ def test_the_calibration_goes_to_the_servo_driver_without_a_rebuild() -> None:
     assert change.changes == {"SRV_CENTRE": get_param(PROFILE, "SRV_CENTRE") + 10.0}
 
 
+def test_the_escs_reverse_needs_a_rebuild_as_well_as_the_servo_driver() -> None:
+    """Whether the ESC may reverse chooses the stopping model (braking table or coast): the
+    tank-end room and the dead-reckoned stop are rebuilt on it, not kept from before."""
+    assert get_param(PROFILE, "ESC_REVERSE") == 1.0
+    change = _changed("ESC_REVERSE", -1.0)
+    assert isinstance(change, ProfileChange)
+    assert change.recalibrate and change.rebuild
+    assert change.changes == {"ESC_REVERSE": 0.0}
+
+
 def test_the_hull_needs_a_rebuild() -> None:
     change = _changed("HULL_B", 0.01)
     assert isinstance(change, ProfileChange)
