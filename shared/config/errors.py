@@ -69,25 +69,36 @@ class ConfigError(ValueError):
         return cls(source, [ConfigProblem(field, value, message, allowed)])
 
 
-def _fmt_num(x: object) -> str:
+def format_number(x: object) -> str:
+    """A number as a person writes it: a whole float without its ``.0``."""
     if isinstance(x, float) and x.is_integer() and abs(x) < 1e15:
         return str(int(x))
     return str(x)
 
 
-def _describe_annotation(annotation: Any, metadata: Sequence[Any]) -> str:
-    """Human description of what a field accepts, from its type and constraints."""
+def numeric_bounds(metadata: Sequence[Any]) -> tuple[str, str]:
+    """A field's lower and upper bound from its constraints, as text around ``value``
+    (``"0 <"``, ``"≤ 100"``); ``""`` for a side without one."""
     lower = upper = ""
     for m in metadata:
         if isinstance(m, annotated_types.Gt):
-            lower = f"{_fmt_num(m.gt)} < "
+            lower = f"{format_number(m.gt)} <"
         elif isinstance(m, annotated_types.Ge):
-            lower = f"{_fmt_num(m.ge)} ≤ "
+            lower = f"{format_number(m.ge)} ≤"
         elif isinstance(m, annotated_types.Lt):
-            upper = f" < {_fmt_num(m.lt)}"
+            upper = f"< {format_number(m.lt)}"
         elif isinstance(m, annotated_types.Le):
-            upper = f" ≤ {_fmt_num(m.le)}"
-        elif isinstance(m, annotated_types.MaxLen):
+            upper = f"≤ {format_number(m.le)}"
+    return lower, upper
+
+
+def _describe_annotation(annotation: Any, metadata: Sequence[Any]) -> str:
+    """Human description of what a field accepts, from its type and constraints."""
+    low, high = numeric_bounds(metadata)
+    lower = f"{low} " if low else ""
+    upper = f" {high}" if high else ""
+    for m in metadata:
+        if isinstance(m, annotated_types.MaxLen):
             upper = f" (at most {m.max_length} characters)"
     if lower or upper:
         return f"{lower}value{upper}"
@@ -176,7 +187,7 @@ def _message(err: Any) -> str:
             "less_than": "lt",
             "less_than_equal": "le",
         }
-        return f"must be {sym[kind]} {_fmt_num(ctx.get(key[kind]))}"
+        return f"must be {sym[kind]} {format_number(ctx.get(key[kind]))}"
     msg = str(err.get("msg", "is invalid"))
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, ") :]

@@ -23,6 +23,7 @@ import annotated_types
 from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
+from shared.config.errors import format_number, numeric_bounds
 from shared.config.model import ModelProfile
 from shared.config.run import RunConfig
 from shared.config.shore import ShoreConfig
@@ -133,25 +134,11 @@ def _type_name(annotation: object) -> str:
     return str(annotation)
 
 
-def _number(value: object) -> str:
-    if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
-        return str(int(value))
-    return str(value)
-
-
 def _allowed(info: FieldInfo) -> str:
-    low = high = ""
+    low, high = numeric_bounds(info.metadata)
     parts: list[str] = []
     for m in info.metadata:
-        if isinstance(m, annotated_types.Gt):
-            low = f"{_number(m.gt)} <"
-        elif isinstance(m, annotated_types.Ge):
-            low = f"{_number(m.ge)} ≤"
-        elif isinstance(m, annotated_types.Lt):
-            high = f"< {_number(m.lt)}"
-        elif isinstance(m, annotated_types.Le):
-            high = f"≤ {_number(m.le)}"
-        elif isinstance(m, annotated_types.MinLen):
+        if isinstance(m, annotated_types.MinLen):
             parts.append(f"≥ {m.min_length} characters")
         elif isinstance(m, annotated_types.MaxLen):
             parts.append(f"≤ {m.max_length} characters")
@@ -175,8 +162,8 @@ def _default(info: FieldInfo) -> str:
     if isinstance(value, str):
         return f'`"{value}"`' if value else '`""`'
     if isinstance(value, tuple):
-        return "`[" + ", ".join(_number(v) for v in value) + "]`"
-    return f"`{_number(value)}`"
+        return "`[" + ", ".join(format_number(v) for v in value) + "]`"
+    return f"`{format_number(value)}`"
 
 
 def _unit(name: str, info: FieldInfo) -> str:
