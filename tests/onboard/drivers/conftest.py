@@ -17,6 +17,10 @@ from typing import TypeVar
 
 import pytest
 
+from tests.onboard.sim.stepping import wait_for
+
+__all__ = ["Pty", "StablePort", "collect", "wait_for"]
+
 T = TypeVar("T")
 
 #: Liveness bound for waiting on a driver thread (s): generous, never a speed assertion.
@@ -96,18 +100,6 @@ def make_pty() -> Iterator[Callable[[], Pty]]:
 @pytest.fixture
 def stable_port(tmp_path: Path) -> StablePort:
     return StablePort(tmp_path / "device")
-
-
-def wait_for(condition: Callable[[], T], what: str, timeout_s: float = WAIT_S) -> T:
-    """Poll until ``condition()`` is truthy; fail naming ``what`` after ``timeout_s``."""
-    deadline = time.monotonic() + timeout_s
-    while True:
-        value = condition()
-        if value:
-            return value
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.005)
 
 
 def collect(drain: Callable[[], list[T]], n: int, what: str = "samples") -> list[T]:

@@ -15,7 +15,6 @@ import math
 import threading
 import time
 from collections.abc import Callable, Iterator
-from typing import TypeVar
 
 import pytest
 import serial
@@ -35,34 +34,13 @@ from onboard.sim.radio import (
 )
 from shared.link.receiver import SIK_COMPONENT_ID, SIK_SYSTEM_ID
 from shared.protocol.mavlink import MAVLink, MAVLinkMessage, mavlink2
-
-T = TypeVar("T")
+from tests.onboard.sim.stepping import wait_for
 
 QUIET = RadioDirection(frame_loss=0.0, latency_jitter_s=0.0)
-#: Liveness bound for waiting on the radio or a reader (real s): generous, never a speed test.
-WAIT_S = 20.0
 #: Clock step of the stepped tests (s): the resolution of their times.
 DT = 1e-4
 #: A RADIO_STATUS frame: MAVLink 2 header and checksum (12) + 9 payload bytes.
 STATUS_FRAME_BYTES = 21
-
-
-def _wait(
-    condition: Callable[[], T | None],
-    what: str,
-    show: Callable[[], object] = lambda: "",
-    timeout_s: float = WAIT_S,
-) -> T:
-    """Poll until ``condition()`` gives a truthy value; after a while fail, naming ``what``
-    and what ``show()`` says."""
-    deadline = time.monotonic() + timeout_s
-    while True:
-        value = condition()
-        if value:
-            return value
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}: {show()}")
-        time.sleep(0.002)
 
 
 class _Receiver:
@@ -157,7 +135,7 @@ class _Stepped:
             self.radio.service(self.clock.now())
             return self.up().bytes_in == self._in
 
-        _wait(taken, f"the radio to read the boat's {self._in} bytes")
+        wait_for(taken, f"the radio to read the boat's {self._in} bytes")
 
     def run_to(self, t_s: float) -> None:
         t = self.clock.now()
@@ -181,7 +159,7 @@ class _Stepped:
             data.extend(self.shore.read(self.shore.in_waiting))
             return len(data) >= n_bytes
 
-        _wait(complete, f"{n_bytes} bytes at the shore (have {len(data)})")
+        wait_for(complete, f"{n_bytes} bytes at the shore (have {len(data)})")
         mav = MAVLink(None)
         msgs = mav.parse_buffer(bytes(data)) or []
         assert len(data) == n_bytes and mav.total_receive_errors == 0
@@ -300,12 +278,12 @@ def test_frame_loss_statistics(sender: MAVLink) -> None:
         try:
             with serial.Serial(radio.boat_path, timeout=0.1) as boat:
                 _send(boat, sender, 400, 0.002)
-            stats = _wait(
+            stats = wait_for(
                 lambda: _settled(radio.stats().boat_to_shore, 400),
                 "the 400 frames",
                 lambda: radio.stats().boat_to_shore,
             )
-            _wait(lambda: len(rx.of_type("NAMED_VALUE_INT")) >= stats.frames_delivered, "rx")
+            wait_for(lambda: len(rx.of_type("NAMED_VALUE_INT")) >= stats.frames_delivered, "rx")
         finally:
             rx.close()
     got = len(rx.of_type("NAMED_VALUE_INT"))
@@ -338,12 +316,12 @@ def test_bit_errors_are_caught_by_the_receivers_crc(sender: MAVLink) -> None:
         try:
             with serial.Serial(radio.boat_path, timeout=0.1) as boat:
                 _send(boat, sender, 300, 0.003)
-            stats = _wait(
+            stats = wait_for(
                 lambda: _settled(radio.stats().boat_to_shore, 300),
                 "the 300 frames",
                 lambda: radio.stats().boat_to_shore,
             )
-            _wait(lambda: rx.raw >= stats.bytes_delivered, "the shore to read every byte")
+            wait_for(lambda: rx.raw >= stats.bytes_delivered, "the shore to read every byte")
             port = radio.stats().boat_to_shore.port
         finally:
             rx.close()
@@ -400,7 +378,7 @@ def test_radio_status_is_injected_on_both_sides_as_sik_does(
             data.extend(port.read(port.in_waiting))
             return len(data) >= 2 * STATUS_FRAME_BYTES
 
-        _wait(both, f"the {side}'s RADIO_STATUS")
+        wait_for(both, f"the {side}'s RADIO_STATUS")
         received[side] = MAVLink(None).parse_buffer(bytes(data)) or []
     for msgs in received.values():
         assert [m.get_type() for m in msgs] == ["RADIO_STATUS"] * 2  # one a second
@@ -461,7 +439,7 @@ def test_a_side_that_stops_reading_never_blocks_the_other(sender: MAVLink) -> No
                     boat.write(blob)
                     written += len(blob)
                 t_end = clock.now()
-            stats = _wait(
+            stats = wait_for(
                 lambda: _settled(radio.stats().boat_to_shore, written // N),
                 "the air to drain",
                 lambda: radio.stats().boat_to_shore,
@@ -474,9 +452,9 @@ def test_a_side_that_stops_reading_never_blocks_the_other(sender: MAVLink) -> No
                 sent = a.boat_to_shore.bytes_delivered + STATUS_FRAME_BYTES * a.status_to_shore
                 return a if port.written + port.overrun == sent else None
 
-            all_stats = _wait(written_out, "the shore's output to finish", radio.stats)
+            all_stats = wait_for(written_out, "the shore's output to finish", radio.stats)
             to_boat = all_stats.status_to_boat
-            _wait(lambda: len(boat_rx.of_type("RADIO_STATUS")) >= to_boat, "the boat's statuses")
+            wait_for(lambda: len(boat_rx.of_type("RADIO_STATUS")) >= to_boat, "the boat's statuses")
             boat_status = boat_rx.of_type("RADIO_STATUS")
         finally:
             boat_rx.close()
