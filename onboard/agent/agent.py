@@ -24,8 +24,9 @@ Any exception inside a step makes the pilot stop with outputs neutral
 goes on; the step after a failed one keeps the outputs neutral too, and if stopping the pilot
 itself fails, the outputs stay neutral until the pilot is disarmed.
 
-Everything runs on the loop's thread; the drivers, the run-log writer and (with ``--sim``)
-the virtual tank have their own threads behind thread-safe calls.
+Everything runs on the loop's thread; the drivers, the run-log writer, a parameter change's
+rebuild (seconds of model quantities) and (with ``--sim``) the virtual tank have their own
+threads behind thread-safe calls.
 
 The class holds the order of the steps; each concern has its own module beside it:
 :mod:`~onboard.agent.parameters` (which parameter changes the boat takes, when, and the
@@ -47,7 +48,13 @@ from onboard.agent.config import AgentConfig
 from onboard.agent.logbook import Logbook, StoreLogs
 from onboard.agent.loop import FixedRateLoop, LoopStats, StepTiming, Tick, TimingWindow
 from onboard.agent.outputs import Outputs, outputs_ok
-from onboard.agent.parameters import PendingRebuild, judge_profile_change, rebuilt_pilot
+from onboard.agent.parameters import (
+    PendingRebuild,
+    RebuildWorker,
+    Rebuilt,
+    carry_over,
+    judge_profile_change,
+)
 from onboard.agent.ports import PortChange, PortWatch
 from onboard.agent.recorder import Recorder, run_metadata
 from onboard.agent.records import AGENT_REGISTRY
@@ -164,6 +171,9 @@ class Agent:
         self._loop_stats: LoopStats = self.timing.stats()
         self._prearm_ok = False
         self._rebuild = PendingRebuild(clock.speedup)
+        self._rebuilder = RebuildWorker(
+            lambda p: model_quantities(p, config.design_speed_mps), self._make_pilot
+        )
         self._close_pending = False
         self._neutral_now = False
         self._neutral_latched = False  # the failure path itself failed: neutral until disarmed
@@ -195,7 +205,7 @@ class Agent:
         hb = self.link.last_gcs_heartbeat_s
         if hb is not None:
             self.pilot.on_gcs_heartbeat(hb)  # a heartbeat in the same read counts already
-        if isinstance(cmd, Arm) and self._rebuild.pending:
+        if isinstance(cmd, Arm) and (self._rebuild.pending or self._rebuilder.busy):
             ack = CommandAck(
                 Arm, CommandResult.TEMPORARILY_REJECTED, int(PrearmFailure.WRONG_STATE)
             )
@@ -346,24 +356,27 @@ class Agent:
     # --- 3. link: a parameter change's rebuild -------------------------------------------------
 
     def _maybe_rebuild(self, now: float) -> None:
-        if not self._rebuild.take(now, self.pilot.status.state):
+        """Adopt a finished rebuild; start a due one on the rebuild's own thread."""
+        done = self._rebuilder.finished()
+        if done is not None:
+            self._adopt(done)
+        if not self._rebuilder.busy and self._rebuild.take(now, self.pilot.status.state):
+            self._rebuilder.start(self.profile)
+
+    def _adopt(self, done: Rebuilt) -> None:
+        if done.pilot is None or done.quantities is None:
+            self._say(Severity.ERROR, f"new settings cannot be used: {done.error}", "agent")
             return
-        t0 = time.perf_counter()
-        try:
-            self.pilot, self.quantities = rebuilt_pilot(
-                self.pilot,
-                self.profile,
-                lambda p: model_quantities(p, self.config.design_speed_mps),
-                self._make_pilot,
-                self.link.last_gcs_heartbeat_s,
-            )
-        except ValueError as exc:
-            self._say(Severity.ERROR, f"new settings cannot be used: {exc}", "agent")
+        if self.pilot.status.state is not RunState.DISARMED:  # arming waits for it: never
+            self._rebuild.schedule(self._now)
             return
-        took = time.perf_counter() - t0
+        carry_over(self.pilot, done.pilot, self.link.last_gcs_heartbeat_s)
+        if done.profile != self.profile:  # live changes taken while it was built
+            done.pilot.update_profile(self.profile)
+        self.pilot, self.quantities = done.pilot, done.quantities
         self._say(
             Severity.INFO,
-            f"new settings applied: estimators and model quantities rebuilt in {took:.2f} s",
+            f"new settings applied: estimators and model quantities rebuilt in {done.took_s:.2f} s",
             "agent",
         )
 
@@ -541,6 +554,7 @@ class Agent:
             self.link.service(now)  # the last texts, if the link has room
         except Exception:
             _LOG.exception("the final link step failed")
+        self._rebuilder.close()
         self.link.close()
         self.devices.close()
 

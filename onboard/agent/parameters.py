@@ -14,14 +14,19 @@ agent then asks :func:`judge_profile_change` whether to adopt it:
 - anything else (the hull, the estimator, the failsafes...) needs the estimators and the model
   quantities rebuilt: :class:`PendingRebuild` waits until the shore has been quiet for
   :data:`REBUILD_SETTLE_S`, so a profile upload rebuilds once, and arming is refused until
-  it is done (:func:`rebuilt_pilot` carries the setpoints over).
+  it is done. The model quantities take seconds (the simulated braking stops): the
+  :class:`RebuildWorker` builds them and the new pilot on a thread of its own, so the loop
+  keeps stepping (the link, heartbeats and telemetry) meanwhile, and the loop's thread
+  adopts the result (:func:`carry_over` carries the setpoints over).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 
 from onboard.model_quantities import ModelQuantities
@@ -125,20 +130,91 @@ class PendingRebuild:
         return True
 
 
-def rebuilt_pilot(
-    old: Pilot,
+@dataclass(frozen=True, slots=True)
+class Rebuilt:
+    """A finished rebuild: the profile it was built for, and its pilot and quantities, or why
+    the settings cannot be used.
+
+    Attributes:
+        profile: the profile the rebuild started from.
+        pilot: the new pilot (None when ``error``).
+        quantities: its model quantities (None when ``error``).
+        error: why the new settings cannot be used ("" when built).
+        took_s: real time the build took (s).
+    """
+
+    profile: ModelProfile
+    pilot: Pilot | None
+    quantities: ModelQuantities | None
+    error: str
+    took_s: float
+
+
+def _build(
     profile: ModelProfile,
     quantities_for: Callable[[ModelProfile], ModelQuantities],
     make_pilot: Callable[[ModelProfile, ModelQuantities], Pilot],
-    gcs_heartbeat_s: float | None,
-) -> tuple[Pilot, ModelQuantities]:
-    """A new pilot for ``profile``, with ``old``'s setpoints and the newest shore heartbeat.
+) -> Rebuilt:
+    t0 = time.perf_counter()
+    try:
+        quantities = quantities_for(profile)
+    except ValueError as exc:  # the model cannot hold its design speed
+        return Rebuilt(profile, None, None, str(exc), time.perf_counter() - t0)
+    pilot = make_pilot(profile, quantities)
+    return Rebuilt(profile, pilot, quantities, "", time.perf_counter() - t0)
 
-    Raises:
-        ValueError: the new settings cannot be used (the model cannot hold its design speed).
+
+class RebuildWorker:
+    """Builds a new pilot and its model quantities on a thread of its own, one at a time.
+
+    Args:
+        quantities_for: the model quantities of a profile (pure; raises ValueError when the
+            settings cannot be used).
+        make_pilot: a new pilot for a profile and its quantities (pure).
     """
-    quantities = quantities_for(profile)
-    new = make_pilot(profile, quantities)
+
+    def __init__(
+        self,
+        quantities_for: Callable[[ModelProfile], ModelQuantities],
+        make_pilot: Callable[[ModelProfile, ModelQuantities], Pilot],
+    ) -> None:
+        self._quantities_for = quantities_for
+        self._make_pilot = make_pilot
+        self._executor: ThreadPoolExecutor | None = None
+        self._job: Future[Rebuilt] | None = None
+
+    @property
+    def busy(self) -> bool:
+        """A rebuild is under way or finished and not yet taken (arming is refused)."""
+        return self._job is not None
+
+    def start(self, profile: ModelProfile) -> None:
+        """Start building for ``profile`` (one rebuild at a time)."""
+        if self._job is not None:
+            raise RuntimeError("a rebuild is already under way")
+        if self._executor is None:
+            self._executor = ThreadPoolExecutor(1, thread_name_prefix="tankpilot-rebuild")
+        self._job = self._executor.submit(_build, profile, self._quantities_for, self._make_pilot)
+
+    def finished(self) -> Rebuilt | None:
+        """The finished rebuild, once (None while none is finished); an unexpected error of
+        the build is raised here, on the caller's thread."""
+        job = self._job
+        if job is None or not job.done():
+            return None
+        self._job = None
+        return job.result()
+
+    def close(self) -> None:
+        """Stop taking rebuilds; one under way is dropped (idempotent)."""
+        if self._executor is not None:
+            self._executor.shutdown(wait=False, cancel_futures=True)
+            self._executor = None
+        self._job = None
+
+
+def carry_over(old: Pilot, new: Pilot, gcs_heartbeat_s: float | None) -> None:
+    """Give ``new`` the setpoints of ``old`` and the newest shore heartbeat."""
     new.status = dataclasses.replace(
         new.status,
         speed_setpoint_mps=old.status.speed_setpoint_mps,
@@ -146,4 +222,3 @@ def rebuilt_pilot(
     )
     if gcs_heartbeat_s is not None:
         new.on_gcs_heartbeat(gcs_heartbeat_s)
-    return new, quantities

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import threading
 
 import pytest
 
@@ -10,12 +12,19 @@ from onboard.agent.parameters import (
     REBUILD_SETTLE_S,
     PendingRebuild,
     ProfileChange,
+    RebuildWorker,
+    Rebuilt,
+    carry_over,
     changed_params,
     judge_profile_change,
 )
-from shared.config import load_model
+from onboard.model_quantities import ModelQuantities
+from onboard.pilot import Pilot
+from onboard.sim.model_quantities import model_quantities
+from shared.config import ModelProfile, load_model, load_tank
 from shared.protocol.params import get_param, set_param
 from shared.telemetry import RunState
+from tests.onboard.sim.stepping import wait_for
 
 PROFILE = load_model("trawler")
 
@@ -90,3 +99,68 @@ def test_a_rebuild_waits_for_the_shore_to_be_quiet_and_for_disarmed() -> None:
     assert r.pending
     assert r.take(due, RunState.DISARMED)
     assert not r.pending and not r.take(due + 1.0, RunState.DISARMED)  # once
+
+
+@pytest.fixture(scope="module")
+def quantities() -> ModelQuantities:
+    return model_quantities(PROFILE, PROFILE.limits.max_speed_mps / 2)
+
+
+def _make_pilot(profile: ModelProfile, q: ModelQuantities) -> Pilot:
+    return Pilot(profile, load_tank("etsin-upm"), q)
+
+
+def _wait_finished(worker: RebuildWorker) -> Rebuilt:
+    return wait_for(worker.finished, "the rebuild to finish")
+
+
+def test_the_rebuild_runs_off_the_callers_thread_and_is_taken_once(
+    quantities: ModelQuantities,
+) -> None:
+    """The model quantities take seconds: the loop's thread only starts the rebuild and later
+    takes its result; meanwhile it is busy (arming is refused) and has nothing to give."""
+    release = threading.Event()
+    threads: list[threading.Thread] = []
+
+    def slow(p: ModelProfile) -> ModelQuantities:
+        threads.append(threading.current_thread())
+        assert release.wait(20.0)
+        return quantities
+
+    worker = RebuildWorker(slow, _make_pilot)
+    assert not worker.busy and worker.finished() is None
+    worker.start(PROFILE)
+    assert worker.busy and worker.finished() is None  # the caller was not held up
+    with pytest.raises(RuntimeError, match="already under way"):
+        worker.start(PROFILE)
+    release.set()
+    done = _wait_finished(worker)
+    assert threads and threads[0] is not threading.current_thread()
+    assert done.profile is PROFILE and done.quantities is quantities and not done.error
+    assert isinstance(done.pilot, Pilot) and done.pilot.quantities is quantities
+    assert not worker.busy and worker.finished() is None  # once
+    worker.close()
+
+
+def test_settings_that_cannot_be_used_come_back_as_the_reason(
+    quantities: ModelQuantities,
+) -> None:
+    def refuse(p: ModelProfile) -> ModelQuantities:
+        raise ValueError("the model cannot hold 9 m/s")
+
+    worker = RebuildWorker(refuse, _make_pilot)
+    worker.start(PROFILE)
+    done = _wait_finished(worker)
+    assert done.pilot is None and done.quantities is None
+    assert done.error == "the model cannot hold 9 m/s"
+    worker.close()
+
+
+def test_carry_over_keeps_the_setpoints_and_the_shore_heartbeat(
+    quantities: ModelQuantities,
+) -> None:
+    old, new = _make_pilot(PROFILE, quantities), _make_pilot(PROFILE, quantities)
+    old.status = dataclasses.replace(old.status, speed_setpoint_mps=0.4, track_offset_m=-0.1)
+    carry_over(old, new, 12.5)
+    assert new.status.speed_setpoint_mps == 0.4 and new.status.track_offset_m == -0.1
+    assert new.health().gcs_heartbeat_s == 12.5
