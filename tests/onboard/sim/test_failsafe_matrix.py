@@ -79,7 +79,11 @@ def test_every_failsafe_ends_at_rest_off_the_walls_and_short_of_the_end(
 
 
 def test_the_known_failures_fail_as_recorded(rows: list[dict[str, Any]]) -> None:
+    """A ratchet, not a pass: a known failure that is mended, or fails another way, fails
+    here, and KNOWN_FAILURES and docs/PERFORMANCE.md must be brought up to date. Each still
+    trips its failsafe (the contact comes during the stop, not instead of it)."""
     by_key = {_key(r): r for r in rows}
     for key, wall in KNOWN_FAILURES.items():
         r = by_key[key]
         assert not r["passed"] and wall in r["reason"], r
+        assert r["failsafes"], r
