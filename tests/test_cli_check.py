@@ -2,11 +2,18 @@
 
 from __future__ import annotations
 
+import hashlib
+import io
+import stat
 import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from shared.config.builtin import resolve_model_path
+from shared.protocol.signing import load_key
+from shore.cli.main import main as cli_main
 
 
 def _run(*args: str) -> subprocess.CompletedProcess[str]:
@@ -69,3 +76,59 @@ def test_keygen_writes_a_loadable_key(tmp_path: Path) -> None:
     assert len(bytes.fromhex(path.read_text().strip())) == 32
     again = _run("keygen", str(path))
     assert again.returncode == 2 and "refusing to overwrite" in again.stderr
+
+
+# MAVProxy's signing key for this passphrase, worked out independently of tankpilot:
+# the SHA-256 of its ASCII bytes (MAVProxy's signing module, passphrase_to_key)
+PASSPHRASE = "tow-tank-7 orange lathe quartz"
+
+
+def test_keygen_from_a_passphrase_on_stdin_is_its_sha256(tmp_path: Path) -> None:
+    path = tmp_path / "boat.key"
+    r = _run_input(PASSPHRASE + "\n", "keygen", "--passphrase-stdin", str(path))
+    assert r.returncode == 0, r.stderr
+    assert path.read_text() == hashlib.sha256(PASSPHRASE.encode("ascii")).hexdigest() + "\n"
+    assert stat.S_IMODE(path.stat().st_mode) == 0o600
+    assert load_key(path) == hashlib.sha256(PASSPHRASE.encode("ascii")).digest()
+    assert PASSPHRASE not in r.stdout + r.stderr  # never echoed
+    assert "warning" not in r.stderr  # 30 characters: long enough
+    # the file is kept unless --force, and is narrowed to 0600 when overwritten
+    again = _run_input("other\n", "keygen", "--passphrase-stdin", str(path))
+    assert again.returncode == 2 and "refusing to overwrite" in again.stderr
+    path.chmod(0o644)
+    forced = _run_input("short one\n", "keygen", "--passphrase-stdin", "--force", str(path))
+    assert forced.returncode == 0, forced.stderr
+    assert bytes.fromhex(path.read_text()) == hashlib.sha256(b"short one").digest()
+    assert stat.S_IMODE(path.stat().st_mode) == 0o600
+    assert "warning: the passphrase is 9 characters" in forced.stderr
+
+
+def test_keygen_refuses_a_passphrase_mavproxy_could_not_type(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """In-process (the CLI's main), one refusal per rule: what is wrong is named."""
+    path = tmp_path / "boat.key"
+    for text, says in [
+        ("\n", "the passphrase is empty"),
+        ("Schiffsmodell-Prüfung\n", "'ü'"),
+        ('say "hello" twice over\n', "'\"'"),
+        (" leading space and more text\n", "begins or ends with a space"),
+        ("tab\there and then some more\n", "'\\t'"),
+    ]:
+        monkeypatch.setattr(sys, "stdin", io.StringIO(text))
+        assert cli_main(["keygen", "--passphrase-stdin", str(path)]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("tankpilot: ") and err.count("\n") == 1, err
+        assert says in err, (text, err)
+        assert not path.exists()
+
+
+def _run_input(stdin: str, *args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "shore.cli.main", *args],
+        input=stdin,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )

@@ -80,15 +80,62 @@ def load_key(path: str | Path) -> bytes:
 
 def generate_key_file(path: str | Path, overwrite: bool = False) -> bytes:
     """Write a new random key to ``path`` (mode 0600) and return it."""
+    return write_key_file(path, secrets.token_bytes(KEY_LEN), overwrite=overwrite)
+
+
+def write_key_file(path: str | Path, key: bytes, overwrite: bool = False) -> bytes:
+    """Write ``key`` to ``path`` as 64 hex characters, readable by its owner only (mode
+    0600), and return it; an existing file is kept unless ``overwrite``."""
+    if len(key) != KEY_LEN:
+        raise ValueError(f"signing key must be {KEY_LEN} bytes")
     p = Path(path)
     if p.exists() and not overwrite:
         raise KeyFileError(f"{p}: exists; refusing to overwrite a signing key")
     p.parent.mkdir(parents=True, exist_ok=True)
-    key = secrets.token_bytes(KEY_LEN)
     fd = os.open(p, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, stat.S_IRUSR | stat.S_IWUSR)
+    # O_CREAT's mode applies to a new file only: an overwritten one is narrowed too
+    os.fchmod(fd, stat.S_IRUSR | stat.S_IWUSR)
     with os.fdopen(fd, "w", encoding="ascii") as f:
         f.write(key.hex() + "\n")
     return key
+
+
+class PassphraseError(ValueError):
+    """A passphrase other ground stations could not turn into the same key."""
+
+
+def passphrase_key(passphrase: str) -> bytes:
+    """The 32-byte signing key MAVProxy's ``signing key PASSPHRASE`` and ``signing setup``
+    commands make: the SHA-256 digest of the passphrase's ASCII bytes (MAVProxy's signing
+    module encodes the passphrase as ASCII and hashes it once, no salt, no stretching).
+    Such a key is only as strong as its passphrase: anyone who overhears one signed frame
+    can test guesses against it offline.
+
+    A passphrase MAVProxy cannot type the same way is refused rather than hashed into a key
+    it would never reproduce: it must be printable ASCII (MAVProxy encodes ASCII only), with
+    no double quote (MAVProxy's command line quotes with it: a passphrase with spaces is
+    typed there as ``signing key "two words"``) and no leading or trailing space (MAVProxy
+    strips the command line).
+
+    Raises:
+        PassphraseError: naming what is wrong and what is allowed.
+    """
+    if not passphrase:
+        raise PassphraseError("the passphrase is empty; type at least one character")
+    bad = sorted({c for c in passphrase if not (" " <= c <= "~") or c == '"'})
+    if bad:
+        shown = ", ".join(repr(c) for c in bad)
+        raise PassphraseError(
+            f"the passphrase holds {shown}: allowed are printable ASCII characters "
+            "(letters, digits, space and punctuation) other than the double quote, which "
+            "MAVProxy's command line quotes with"
+        )
+    if passphrase != passphrase.strip(" "):
+        raise PassphraseError(
+            "the passphrase begins or ends with a space, which MAVProxy's command line "
+            "strips: remove it"
+        )
+    return hashlib.sha256(passphrase.encode("ascii")).digest()
 
 
 def signing_timestamp(unix_time_s: float) -> int:

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 from onboard.sim.errors import SimulationDiverged
 from shared.config import ConfigError
-from shared.protocol.signing import KeyFileError
+from shared.protocol.signing import KeyFileError, PassphraseError
 from shore.cli import bench, check, demo, docs, keygen, shore, sim, tune
 from shore.cli.demo import DemoError
 
@@ -44,7 +44,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return int(handler(args))
-    except (ConfigError, KeyFileError, UsageError, SimulationDiverged, DemoError) as exc:
+    except (
+        ConfigError,
+        KeyFileError,
+        PassphraseError,
+        UsageError,
+        SimulationDiverged,
+        DemoError,
+    ) as exc:
         print(f"tankpilot: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -4,12 +4,21 @@ timestamp does not lock out the genuine frames after it."""
 
 from __future__ import annotations
 
+import hashlib
+from pathlib import Path
 from typing import Any
 
 from onboard.link import LinkEndpoint
 from shared.link.receiver import SIK_COMPONENT_ID, SIK_SYSTEM_ID
 from shared.protocol.mapping import StatusTextAssembler, Target, encode
 from shared.protocol.mavlink import MAVLink, mavlink2
+from shared.protocol.signing import (
+    SignatureVerifier,
+    Verdict,
+    load_key,
+    passphrase_key,
+    write_key_file,
+)
 from shared.telemetry import (
     Arm,
     CommandResult,
@@ -184,3 +193,44 @@ def test_unknown_message_ids_are_counted() -> None:
     transport.incoming.append(bytes(frame))
     ep.service(0.0)
     assert ep.stats().unknown_messages == 1
+
+
+def test_a_passphrase_key_file_lets_a_pymavlink_station_signing_with_that_passphrase_in(
+    tmp_path: Path,
+) -> None:
+    """The key ``tankpilot keygen --passphrase`` writes is the one a station that hashes the
+    passphrase as MAVProxy does signs with: pymavlink's own signing, its key the SHA-256 of
+    the passphrase worked out here, its link id pymavlink's default 0 (MAVProxy has no
+    setting for it). A station with another passphrase's key is refused."""
+    passphrase = "tow-tank-7 orange lathe quartz"
+    write_key_file(tmp_path / "boat.key", passphrase_key(passphrase))
+    transport, agent = MemoryTransport(), FakeAgent()
+    key = load_key(tmp_path / "boat.key")
+    ep = LinkEndpoint(transport, profile(), key, agent, wall_clock=lambda: NOW)
+
+    def station(phrase: str, component: int) -> MAVLink:
+        tx = MAVLink(None, srcSystem=GCS_SYSTEM, srcComponent=component)
+        tx.signing.secret_key = hashlib.sha256(phrase.encode("ascii")).digest()
+        tx.signing.link_id = 0
+        tx.signing.timestamp = int((NOW - 1_420_070_400) * 100_000)  # 10 µs since 2015
+        tx.signing.sign_outgoing = True
+        return tx
+
+    def arm(tx: MAVLink) -> bytes:
+        (msg,) = encode(Arm(), Target(1, 1))
+        return bytes(msg.pack(tx))
+
+    transport.incoming.append(arm(station("tow-tank-7 orange lathe quartZ", 231)))
+    ep.service(0.0)
+    assert agent.commands == [] and ep.stats().verdicts["bad_signature"] == 1
+    transport.incoming.append(arm(station(passphrase, 230)))  # MAVProxy's component
+    ep.service(0.02)
+    # what the boat sent back is signed with the same key, and holds the ACK
+    rx, check = MAVLink(None), SignatureVerifier(hashlib.sha256(passphrase.encode()).digest())
+    replies = [m for f in transport.take() for m in rx.parse_buffer(bytearray(f)) or []]
+    assert {
+        check.verify(m.get_msgbuf(), m.get_srcSystem(), m.get_srcComponent()) for m in replies
+    } == {Verdict.OK}
+    (ack,) = (m for m in replies if m.get_type() == "COMMAND_ACK")
+    assert ack.result == CommandResult.ACCEPTED and agent.commands == [Arm()]
+    assert ep.stats().verdicts["ok"] == 1
