@@ -19,6 +19,7 @@ from onboard.sim.plots import REPORT_DPI, REPORT_WIDTH_IN, pyplot
 from onboard.tune.cost import TERM_NAMES
 from onboard.tune.pipeline import TuneResult
 from onboard.tune.scenarios import SETTLE_S
+from shared.track_view import view_half_height_m
 
 TERM_LABELS = {
     "track_max": "max |e_δ| / δ_a",
@@ -128,12 +129,9 @@ def _allowance_label(allowance_m: float, beam_m: float, waves: str) -> str:
 
 
 def _zoom(ax: object, err_m: float, allowance_m: float) -> bool:
-    """The track panel zoomed to the error, as the run figures are (the rule of
-    shore/export/figures.track_view: 1.3 × the largest error, at least 5 mm, widened to the
-    allowance when it is at most 3 × the error). True when the allowance is in view."""
-    half = max(1.3 * err_m, 0.005)
-    if allowance_m <= 3.0 * max(err_m, 1e-12):
-        half = max(half, 1.3 * allowance_m)
+    """The track panel zoomed to the error by the run figures' rule
+    (:func:`shared.track_view.view_half_height_m`). True when the allowance is in view."""
+    half = view_half_height_m(err_m, allowance_m)
     ax.set_ylim(-half, half)  # type: ignore[attr-defined]
     return allowance_m <= half
 

@@ -37,6 +37,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from shared.track_view import view_half_height_m
+
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 
@@ -52,15 +54,6 @@ A4_IN = (8.27, 11.69)
 REPORT_WIDTH_IN = 16.0 / 2.54
 #: Resolution of the standalone figures (dots per inch): 300, the usual print resolution.
 REPORT_DPI = 300
-#: The track view's half-height over the largest error on it: 30 % of headroom so the
-#: peak does not touch the frame (a choice, not a standard).
-VIEW_MARGIN = 1.3
-#: The smallest half-height of the track view (m): 5 mm, so a track held to a fraction of a
-#: millimetre does not magnify the estimator's noise into a scare.
-MIN_VIEW_HALF_M = 0.005
-#: The band is brought into view, with its edges, when it is at most this many times the
-#: largest error: the error then still fills at least a third of the panel.
-BAND_IN_VIEW_RATIO = 3.0
 
 
 @dataclass(frozen=True)
@@ -165,14 +158,11 @@ def track_errors(d: RunFigures) -> FloatArray:
 
 
 def track_view(d: RunFigures) -> tuple[float, float]:
-    """The track panel's y-limits (m): the setpoint ± :data:`VIEW_MARGIN` × the largest error
-    (at least :data:`MIN_VIEW_HALF_M`), widened to show the band's edges when the band is at
-    most :data:`BAND_IN_VIEW_RATIO` times the error. The setpoint's extremes bound it."""
+    """The track panel's y-limits (m): the setpoint's extremes ± the half-height of the zoom
+    rule :func:`shared.track_view.view_half_height_m` for the largest error and the band."""
     e = track_errors(d)
     err = float(e.max()) if e.size else 0.0
-    half = max(VIEW_MARGIN * err, MIN_VIEW_HALF_M)
-    if d.band is not None and d.band.half_width_m <= BAND_IN_VIEW_RATIO * max(err, 1e-12):
-        half = max(half, VIEW_MARGIN * d.band.half_width_m)
+    half = view_half_height_m(err, d.band.half_width_m if d.band is not None else None)
     ref = d.track_ref_m[np.isfinite(d.track_ref_m)]
     lo, hi = (float(ref.min()), float(ref.max())) if ref.size else (0.0, 0.0)
     return lo - half, hi + half
