@@ -445,11 +445,7 @@ class Station:
         """
         with self.store.session() as s:
             model = profiles.get_model(s, model_id)
-            v = (
-                profiles.latest_version(model)
-                if version is None
-                else profiles.get_version(model, version)
-            )
+            v = profiles.get_version(model, version)
             tank_row = tanks.get_tank(s, tank_id)
             cfg = parse_config(dict(settings), RunConfig, "settings")
             profile = profiles.load_profile(v)
@@ -482,11 +478,7 @@ class Station:
         """
         with self.store.session() as s:
             model = profiles.get_model(s, model_id)
-            v = (
-                profiles.latest_version(model)
-                if version is None
-                else profiles.get_version(model, version)
-            )
+            v = profiles.get_version(model, version)
             profile, number, name = profiles.load_profile(v), v.version, model.name
             key = profiles.current_key(model)
             key_id, key_bytes, fp = key.id, key.key, key.fingerprint

@@ -50,7 +50,14 @@ def latest_version(model: ModelRow) -> ModelVersionRow:
     return model.versions[-1]
 
 
-def get_version(model: ModelRow, version: int) -> ModelVersionRow:
+def get_version(model: ModelRow, version: int | None) -> ModelVersionRow:
+    """``model``'s version numbered ``version``; its newest when ``version`` is None.
+
+    Raises:
+        NotFoundError: the model has no such version.
+    """
+    if version is None:
+        return latest_version(model)
     for v in model.versions:
         if v.version == version:
             return v

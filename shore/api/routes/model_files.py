@@ -72,10 +72,7 @@ def profile_toml(model_id: int, db: SessionDep, version: int | None = None) -> R
     """A profile version (the newest by default) as a profile TOML file, as ``tankpilot
     check`` and ``POST /api/models`` read it."""
     model = profiles.get_model(db, model_id)
-    if version is None:
-        row = profiles.latest_version(model)
-    else:
-        row = profiles.get_version(model, version)
+    row = profiles.get_version(model, version)
     text = dumps(
         json.loads(row.profile_json),
         header=f"model {model.name}, profile version {row.version}, from the shore station",

@@ -96,6 +96,8 @@ def test_an_edit_makes_a_new_version_and_keeps_the_old(store: Store) -> None:
         assert [v.version for v in model.versions] == [1, 2]
         assert profiles.load_profile(model.versions[0]) == base.model_copy(update={"onboard": None})
         assert profiles.load_profile(model.versions[1]).limits.max_speed_mps == 0.9
+        assert profiles.get_version(model, 1) is model.versions[0]
+        assert profiles.get_version(model, None) is model.versions[1]  # None: the newest
         with pytest.raises(NotFoundError, match="version"):
             profiles.get_version(model, 3)
 
