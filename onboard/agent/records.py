@@ -15,8 +15,8 @@ Ids 100–199 are the agent's; like every record id they are permanent.
 from __future__ import annotations
 
 from onboard.estimate.verdicts import SonarDecision
-from onboard.runlog.records import DEFAULT_REGISTRY, SIDE_CODE, SIDE_LABELS, RecordRegistry
-from shared.runlog.schema import FieldSpec, FieldType, RecordSchema
+from onboard.runlog.records import DEFAULT_REGISTRY, RecordRegistry
+from shared.runlog.schema import SIDE_CODE, SIDE_LABELS, FieldSpec, FieldType, RecordSchema
 
 F = FieldSpec
 _T = F("t_s", FieldType.FIXED, "s", "onboard clock time the record refers to", 6)

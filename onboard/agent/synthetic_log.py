@@ -29,10 +29,10 @@ import numpy as np
 from onboard.agent.records import AGENT_REGISTRY
 from onboard.clock import SteppedClock
 from onboard.estimate.verdicts import Verdict
-from onboard.runlog.records import SIDE_LABELS
 from onboard.runlog.synthetic import LOOP_HZ, Step, synthetic_run
 from onboard.runlog.writer import RunLogWriter
 from shared.config import ModelProfile, Tank
+from shared.runlog.schema import SIDE_LABELS
 from shared.sonar_geometry import Side
 from shared.telemetry import (
     Attitude,

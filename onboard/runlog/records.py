@@ -29,15 +29,21 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Iterator
 from dataclasses import replace
-from enum import IntEnum
 
 from onboard.drivers.maestro import MaestroStats
 from onboard.drivers.stats import DriverStats
 from onboard.estimate.types import HeadingOffsetEstimate, SpeedEstimate
 from onboard.samples import ImuSample, LrfSample, SonarSample
 from shared.runlog.internal import INTERNAL_RECORDS
-from shared.runlog.schema import FieldSpec, FieldType, RecordSchema, SchemaError
-from shared.sonar_geometry import Side
+from shared.runlog.schema import (
+    SIDE_CODE,
+    SIDE_LABELS,
+    FieldSpec,
+    FieldType,
+    RecordSchema,
+    SchemaError,
+    enum_labels,
+)
 from shared.telemetry import CommandResult, RunState, Severity, StopReason
 
 F = FieldSpec
@@ -51,13 +57,7 @@ FIXED, INT, BOOL, F32, STR, MAP = (
 )
 
 
-def _labels(enum_cls: type[IntEnum]) -> dict[int, str]:
-    return {int(e): e.name.lower() for e in enum_cls}
-
-
 T_S = F("t_s", FIXED, "s", "onboard clock time the record refers to (read time for samples)", 6)
-SIDE_LABELS = {0: Side.PORT.value, 1: Side.STARBOARD.value}
-SIDE_CODE = {Side.PORT: 0, Side.STARBOARD: 1}
 
 IMU_RAW = RecordSchema(
     1,
@@ -163,8 +163,8 @@ RUN_STATE = RecordSchema(
     doc="a change of the run state machine",
     fields=(
         T_S,
-        F("state", INT, "", "new state", labels=_labels(RunState)),
-        F("reason", INT, "", "why the last run stopped", labels=_labels(StopReason)),
+        F("state", INT, "", "new state", labels=enum_labels(RunState)),
+        F("reason", INT, "", "why the last run stopped", labels=enum_labels(StopReason)),
         F("failsafe", BOOL, "", "a failsafe is active"),
     ),
 )
@@ -175,7 +175,7 @@ EVENT = RecordSchema(
     doc="an event worth a human's attention",
     fields=(
         T_S,
-        F("severity", INT, "", "MAV_SEVERITY", labels=_labels(Severity)),
+        F("severity", INT, "", "MAV_SEVERITY", labels=enum_labels(Severity)),
         F("source", STR, "", "what raised it (driver, estimator, failsafe, link...)"),
         F("text", STR, "", "what happened"),
     ),
@@ -241,7 +241,7 @@ COMMAND = RecordSchema(
         T_S,
         F("command", STR, "", "arm, start, disarm, abort, speed, track, param:<NAME>..."),
         F("value", FieldType.F64, "", "its value (NaN when it has none)"),
-        F("result", INT, "", "COMMAND_ACK result", labels=_labels(CommandResult)),
+        F("result", INT, "", "COMMAND_ACK result", labels=enum_labels(CommandResult)),
         F("detail", INT, "", "command-specific detail (pre-arm failure flags for arm)"),
     ),
 )

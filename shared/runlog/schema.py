@@ -29,10 +29,24 @@ import numbers
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from enum import StrEnum
+from enum import IntEnum, StrEnum
 from typing import Any
 
 import numpy as np
+
+from shared.sonar_geometry import Side
+
+
+def enum_labels(enum_cls: type[IntEnum]) -> dict[int, str]:
+    """The ``labels`` of an ``int`` field that stores ``enum_cls``: each value's name, lower
+    case (``RunState.RUNNING`` → ``"running"``)."""
+    return {int(e): e.name.lower() for e in enum_cls}
+
+
+#: How a sonar side is stored in an ``int`` field (the run log's records, the shore's
+#: archive columns): port 0, starboard 1; :data:`SIDE_LABELS` names each code.
+SIDE_CODE = {Side.PORT: 0, Side.STARBOARD: 1}
+SIDE_LABELS = {code: side.value for side, code in SIDE_CODE.items()}
 
 
 class FieldType(StrEnum):

@@ -31,7 +31,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from shared.protocol.mapping import NAMED_VALUES
-from shared.sonar_geometry import Side
+from shared.runlog.schema import SIDE_CODE, SIDE_LABELS, enum_labels
 from shared.telemetry import (
     Attitude,
     Health,
@@ -74,14 +74,8 @@ class LiveValue:
     utc_s: float | None = None
 
 
-SIDE_LABELS = {0: Side.PORT.value, 1: Side.STARBOARD.value}
-_SIDE_CODE = {Side.PORT: 0, Side.STARBOARD: 1}
 LIVE_PREFIX = "live_"
 NAMED_PREFIX = "live_named_"
-
-
-def _labels(enum_cls: Any) -> dict[int, str]:
-    return {int(e): e.name.lower() for e in enum_cls}
 
 
 @dataclass(frozen=True)
@@ -122,7 +116,7 @@ _KINDS: dict[type, _Kind] = {
         "the boat's HEARTBEAT: run state and why the last run stopped (1 Hz and on change)",
         (
             _Field(
-                "run_state", "", "run state", lambda v: int(v.run_state), "i", _labels(RunState)
+                "run_state", "", "run state", lambda v: int(v.run_state), "i", enum_labels(RunState)
             ),
             _Field(
                 "stop_reason",
@@ -130,7 +124,7 @@ _KINDS: dict[type, _Kind] = {
                 "why the last run stopped",
                 lambda v: int(v.stop_reason),
                 "i",
-                _labels(StopReason),
+                enum_labels(StopReason),
             ),
             _f("failsafe_active", "", "a failsafe is active", "b"),
         ),
@@ -161,7 +155,7 @@ _KINDS: dict[type, _Kind] = {
         "live_sonar_range",
         "DISTANCE_SENSOR: one side-sonar reading (cm resolution) and the estimator's verdict",
         (
-            _Field("side", "", "which sonar", lambda v: _SIDE_CODE[v.side], "i", SIDE_LABELS),
+            _Field("side", "", "which sonar", lambda v: SIDE_CODE[v.side], "i", SIDE_LABELS),
             _f("range_m", "m", "range as the sensor reported it"),
             _f("min_range_m", "m", "the sensor's shortest range"),
             _f("max_range_m", "m", "the sensor's maximum (also its no-echo value)"),
@@ -171,7 +165,7 @@ _KINDS: dict[type, _Kind] = {
                 "used (accepted), rejected, or not judged",
                 lambda v: int(v.verdict),
                 "i",
-                _labels(SonarVerdict),
+                enum_labels(SonarVerdict),
             ),
         ),
         key=lambda v: v.side,
@@ -234,7 +228,12 @@ _KINDS: dict[type, _Kind] = {
         "STATUSTEXT: an event worth a human's attention, as the operator saw it",
         (
             _Field(
-                "severity", "", "MAV_SEVERITY", lambda v: int(v.severity), "i", _labels(Severity)
+                "severity",
+                "",
+                "MAV_SEVERITY",
+                lambda v: int(v.severity),
+                "i",
+                enum_labels(Severity),
             ),
             _f("text", "", "what happened", "s"),
         ),

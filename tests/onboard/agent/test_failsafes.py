@@ -25,8 +25,8 @@ import pytest
 
 from onboard.agent import InitialCondition
 from onboard.control import tank_end_room_m
-from onboard.runlog.records import SIDE_CODE
 from shared.runlog.reader import RunLog
+from shared.runlog.schema import SIDE_CODE
 from shared.sonar_geometry import Side
 from shared.telemetry import RunState, StopReason
 from tests.integration.support import Reaction, cols, event_texts, reaction_bound_s
