@@ -89,6 +89,7 @@ class Series:
     roll: FloatArray
     est_delta: FloatArray
     est_psi: FloatArray
+    est_r: FloatArray
     est_u: FloatArray
     est_valid: FloatArray
     rudder_cmd: FloatArray
@@ -122,16 +123,22 @@ def _resolve(base: Path, ref: str) -> str:
 
 
 def scenario_profile(
-    scenario: Scenario, base_dir: Path, *, profile: ModelProfile | None = None
+    scenario: Scenario,
+    base_dir: Path,
+    *,
+    profile: ModelProfile | None = None,
+    tank: Tank | None = None,
 ) -> tuple[ModelProfile, Tank]:
     """The scenario's model (with its estimator, track law and sonar overrides) and tank.
 
     ``profile``, when given, is used instead of loading ``scenario.model`` (e.g. a candidate
-    set of gains being tuned); the scenario's overrides still apply to it.
+    set of gains being tuned); the scenario's overrides still apply to it. ``tank``, when
+    given, is used instead of loading ``scenario.tank`` (a tank from the shore's store).
     """
     if profile is None:
         profile = load_model(_resolve(base_dir, scenario.model))
-    tank = load_tank(_resolve(base_dir, scenario.tank))
+    if tank is None:
+        tank = load_tank(_resolve(base_dir, scenario.tank))
     data = profile.model_dump(mode="python")
     data["estimator"].update(scenario.estimator_settings)
     data["estimator"]["kind"] = scenario.estimator
@@ -196,6 +203,10 @@ def _rms(a: FloatArray) -> float:
 class ClosedLoopRun:
     """One closed-loop run, a loop step at a time (:func:`run_scenario` steps it to the end).
 
+    ``hull``, when given, is the ship the physics simulates instead of the profile's (a boat
+    whose profile is wrong about its hull, as the twin's identification tests need); the
+    pilot and the sensors keep the profile.
+
     A run may be copied mid-way (``copy.deepcopy``: the ship, the sensors with their random
     streams, the pilot) and the copy given a fault from then on (:meth:`add_fault`): it goes
     on exactly as a run with that fault in its scenario would (the failsafe matrix, whose
@@ -209,10 +220,14 @@ class ClosedLoopRun:
         *,
         progress: Callable[[float], None] | None = None,
         profile: ModelProfile | None = None,
+        tank: Tank | None = None,
+        hull: ModelProfile | None = None,
     ) -> None:
         self.wall0 = time.perf_counter()
         self.scenario = scenario
-        self.profile, self.tank = scenario_profile(scenario, Path(base_dir), profile=profile)
+        self.profile, self.tank = scenario_profile(
+            scenario, Path(base_dir), profile=profile, tank=tank
+        )
         profile, tank = self.profile, self.tank
         U = scenario.speed_mps
         quantities = model_quantities(profile, U)
@@ -233,11 +248,21 @@ class ClosedLoopRun:
             ),
         )
         self.sim = ShipSim(
-            profile, scenario.waves, initial=initial, speed_mps=u0 if u0 > 0.0 else None
+            hull if hull is not None else profile,
+            scenario.waves,
+            initial=initial,
+            speed_mps=u0 if u0 > 0.0 else None,
         )
         self.suite = SensorSuite(profile, tank, seed=scenario.seed)
         loop_dt = 1.0 / scenario.loop_rate_hz
-        self.pilot = Pilot(profile, tank, quantities, waves=scenario.waves, loop_period_s=loop_dt)
+        self.pilot = Pilot(
+            profile,
+            tank,
+            quantities,
+            waves=scenario.waves,
+            run_end_x_m=scenario.run_end_x_m,
+            loop_period_s=loop_dt,
+        )
         self.n_sub = max(1, round(loop_dt / PHYSICS_STEP_S))
         self.h = loop_dt / self.n_sub
         self.gaps = [
@@ -351,6 +376,7 @@ class ClosedLoopRun:
                 state.roll_rad,
                 hd.delta_m,
                 hd.psi_rad,
+                hd.r_rad_s,
                 sp.u_mps,
                 1.0 if (hd.valid and sp.valid) else 0.0,
                 command.rudder_rad,

@@ -105,6 +105,9 @@ class Scenario(ConfigModel):
     initial_speed_mps: float = Field(default=0.0, ge=0.0, le=15.0)
     """Initial surge speed (m/s): 0, at rest in the start zone as in the tank, by default;
     a positive value is a flying start (as if released from a tow at that speed)."""
+    run_end_x_m: float | None = Field(default=None, gt=0.0, le=2000.0)
+    """Tank x where the pilot ends the run and brings the model to rest (m), as the boat's
+    ``[onboard] run_end_x_m``; when absent, just before the tank-end failsafe would act."""
     settle_s: float = Field(default=30.0, ge=0.0, le=600.0)
     """Time from the start excluded from the metrics while the model accelerates and the
     initial transient dies out (s)."""

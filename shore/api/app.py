@@ -3,8 +3,9 @@
 Its lifespan opens the store (running the migrations to ``head`` first), starts the live hub
 on the server's event loop and the station (the link, the run's life), and closes them in
 reverse order. Routes: ``/api/health``, ``/api/models``, ``/api/tanks``, ``/api/runs`` (and
-the downloads), ``/ws/live``, ``/ws/command``; OpenAPI at ``/openapi.json``; the dashboard's
-static files (``web/``) at ``/``; the 3D view under ``/view`` when one is given.
+the downloads and the twin's previews), ``/ws/live``, ``/ws/command``; OpenAPI at
+``/openapi.json``; the dashboard's static files (``web/``) at ``/``; the 3D view under
+``/view`` when one is given.
 """
 
 from __future__ import annotations
@@ -24,11 +25,23 @@ from starlette.types import Scope
 
 from shared.config.shore import ShoreConfig, database_url
 from shore.api import problems
-from shore.api.routes import downloads, health, live, model_files, models, runs, tanks, trace
+from shore.api.routes import (
+    downloads,
+    health,
+    live,
+    model_files,
+    models,
+    runs,
+    tanks,
+    trace,
+)
+from shore.api.routes import twin as twin_routes
 from shore.live.hub import LiveHub
 from shore.runs.ports import LinkFactory
 from shore.runs.station import Station
 from shore.store.db import open_store
+from shore.twin.jobs import PreviewJobs
+from shore.twin.ports import Twin
 from web import WEB_ROOT
 
 #: Called in the lifespan once the station runs, to attach anything that needs it (the 3D
@@ -54,10 +67,12 @@ def create_app(
     link_factory: LinkFactory | None = None,
     link_errors: tuple[type[Exception], ...] = (),
     on_station: StationHook | None = None,
+    twin: Twin | None = None,
 ) -> FastAPI:
     """The application. ``config`` has its paths resolved (``resolve_shore_paths``);
     ``token`` is the operator token; ``link_factory`` makes the link to the boat (None: a
-    station without one, whose commands answer 503)."""
+    station without one, whose commands answer 503); ``twin`` previews runs and learns from
+    them (None: those routes answer 503)."""
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -67,6 +82,7 @@ def create_app(
         station = Station(config, store, hub, link_factory, link_errors=link_errors)
         await run_in_threadpool(station.start)
         app.state.station = station
+        app.state.preview_jobs = PreviewJobs(twin, hub) if twin is not None else None
         stop_hook: Callable[[], None] | None = None
         try:
             if on_station is not None:
@@ -75,6 +91,8 @@ def create_app(
         finally:
             if stop_hook is not None:
                 await run_in_threadpool(stop_hook)
+            if app.state.preview_jobs is not None:
+                await run_in_threadpool(app.state.preview_jobs.close)
             await run_in_threadpool(station.close)
             hub.unbind()
             store.close()
@@ -89,8 +107,9 @@ def create_app(
     )
     app.state.token = token
     app.state.config = config
+    app.state.twin = twin
     problems.install(app)
-    for module in (health, model_files, models, tanks, runs, downloads, trace, live):
+    for module in (health, model_files, models, tanks, runs, downloads, trace, twin_routes, live):
         app.include_router(module.router)
     return app
 

@@ -5,7 +5,8 @@
 - ``shore.store.NotFoundError``: 404;
 - ``shore.store.ConflictError``, ``shore.runs.errors.RunStateError``: 409;
 - ``shore.runs.errors.BoatRefused``: 409, the boat's reason in words;
-- ``shore.runs.errors.LinkUnavailable``: 503, the reason; nothing was queued.
+- ``shore.runs.errors.LinkUnavailable``: 503, the reason; nothing was queued;
+- ``shore.twin.ports.TwinUnavailable`` (no twin given), ``shore.twin.jobs.PreviewBusy``: 503.
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ from shared.config.errors import problem_from_error
 from shared.json_values import clean_json
 from shore.runs.errors import BoatRefused, LinkUnavailable, RunStateError
 from shore.store.errors import ConflictError, NotFoundError
+from shore.twin.jobs import PreviewBusy
+from shore.twin.ports import TwinUnavailable
 
 log = logging.getLogger("shore.api")
 
@@ -80,3 +83,11 @@ def install(app: FastAPI) -> None:
     async def _down(r: Request, exc: LinkUnavailable) -> JSONResponse:
         log.warning("%s %s: %s", r.method, r.url.path, exc)
         return _answer(503, f"{exc}; nothing was sent and nothing is queued")
+
+    @app.exception_handler(TwinUnavailable)
+    async def _no_twin(_r: Request, exc: TwinUnavailable) -> JSONResponse:
+        return _answer(503, str(exc))
+
+    @app.exception_handler(PreviewBusy)
+    async def _busy(_r: Request, exc: PreviewBusy) -> JSONResponse:
+        return _answer(503, str(exc))

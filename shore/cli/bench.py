@@ -28,6 +28,9 @@ other ``tankpilot`` commands nothing. Registered here:
   (shore/view/bench.py).
 - ``export.formats``: CSV, MAT, Parquet and SIMMAN downloads of a 120 s run, wall time
   (shore/cli/bench_export.py).
+- ``twin.preview_100s``: a 100 s run's preview on the twin (the whole autopilot on the
+  virtual tank), cold (the model's quantities worked out first) and warm, against the 5 s
+  of docs/TWIN.md (onboard/twin/bench.py).
 - ``web.live``: the dashboard's live page in headless Chromium at full telemetry rate: the
   browser's CPU share and the delay from a sample to its point on the chart
   (shore/cli/bench_web.py).
@@ -82,6 +85,7 @@ def benchmarks() -> dict[str, Benchmark]:
         "shore.store": bench_shore_store,
         "view.viser": bench_view_viser,
         "export.formats": bench_export_formats,
+        "twin.preview_100s": bench_twin_preview,
         "web.live": bench_web_live,
     }
 
@@ -171,6 +175,13 @@ def bench_web_live() -> dict[str, float]:
     from shore.cli.bench_web import bench_web
 
     return bench_web()
+
+
+def bench_twin_preview() -> dict[str, float]:
+    """A 100 s run's preview (onboard.twin.bench.bench_preview_100s)."""
+    from onboard.twin.bench import bench_preview_100s
+
+    return bench_preview_100s()
 
 
 def bench_shore_store() -> dict[str, float]:

@@ -3,12 +3,10 @@
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable
 from typing import Any
 
 from shared.config import (
     ConfigError,
-    ModelProfile,
     builtin_model_names,
     builtin_tank_names,
     check_model_in_tank,
@@ -34,18 +32,6 @@ def register(sub: Any) -> None:
     p.set_defaults(handler=run)
 
 
-def _stop_distance(model: ModelProfile) -> Callable[[float], float] | None:
-    """The model's coasting distance, for a model whose ESC may not reverse (the boat's own
-    stopping model, with R'_0 from its simulator when the profile has none)."""
-    if model.actuators.esc.reverse_allowed:
-        return None
-    from onboard.control.stopping import stopping_model
-    from onboard.sim.model_quantities import model_quantities
-
-    q = model_quantities(model, model.limits.max_speed_mps * 0.5)
-    return stopping_model(model, q.r0, q.added_mass_kg).distance_m
-
-
 def run(args: argparse.Namespace) -> int:
     if not (args.model or args.tank or args.run):
         raise ConfigError.single("tankpilot check", "", None, "give --model, --tank or --run")
@@ -63,7 +49,9 @@ def run(args: argparse.Namespace) -> int:
     if args.run:
         if model is None or tank is None:
             raise ConfigError.single(args.run, "", None, "checking a run needs --model and --tank")
+        from onboard.twin.checks import stop_distance  # the simulator: only for a run
+
         run_cfg = load_run(args.run)
-        check_run(model, tank, run_cfg, source=args.run, stop_distance_m=_stop_distance(model))
+        check_run(model, tank, run_cfg, source=args.run, stop_distance_m=stop_distance(model))
         print(f"run {args.run}: ok")
     return 0

@@ -192,6 +192,7 @@ def stop_boat(boat: subprocess.Popen[bytes]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from onboard.twin.sim_twin import SimTwin
     from shore.runs.ground import LINK_ERRORS, ground_station
 
     setup_logging(args.log_level)
@@ -221,7 +222,9 @@ def run(args: argparse.Namespace) -> int:
         seed_store(database_url(cfg), profile, load_key(folder / "boat.key"))
         wait_for_radio(boat, radio, folder)
         token = new_token()
-        app = build_app(cfg, token, link_factory=ground_station, link_errors=LINK_ERRORS)
+        app = build_app(
+            cfg, token, link_factory=ground_station, link_errors=LINK_ERRORS, twin=SimTwin()
+        )
         server = StationServer(app, cfg.server.host, cfg.server.port)
 
         def started(url: str) -> None:

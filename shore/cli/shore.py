@@ -74,6 +74,7 @@ def announce(url: str, token: str, generated: bool) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from onboard.twin.sim_twin import SimTwin
     from shore.runs.ground import LINK_ERRORS, ground_station
 
     path = Path(args.config)
@@ -82,7 +83,9 @@ def run(args: argparse.Namespace) -> int:
     )
     setup_logging(args.log_level)
     token = cfg.server.token or new_token()
-    app = build_app(cfg, token, link_factory=ground_station, link_errors=LINK_ERRORS)
+    app = build_app(
+        cfg, token, link_factory=ground_station, link_errors=LINK_ERRORS, twin=SimTwin()
+    )
     server = StationServer(app, cfg.server.host, cfg.server.port)
     server.run(lambda url: announce(url, token, cfg.server.token is None))
     return 0

@@ -1,0 +1,193 @@
+"""What archived onboard logs teach about the model: Nomoto K and T, and speed ↔ rps.
+
+From each log (``shared.runlog``): the loop steps while RUNNING at a steady speed (within
+:data:`STEADY_SPEED_SHARE` of the mean), the commanded rudder (``control.rudder_cmd_rad``),
+the estimator's bias-corrected yaw rate (``heading.r_rad_s``), the speed estimate and the
+commanded propeller rate. K and T come from the output-error fit of ``onboard/sim/nomoto.py``
+(with a rudder offset), run by run; runs are combined weighted by their standard errors.
+Speed ↔ rps: the mean speed and rps of each run's steady stretch.
+
+A run without enough rudder activity, or too short for the yaw response to show, teaches
+nothing: it is refused with the excitation it measured and the excitation a fit needs; when
+no run is left, nothing is proposed. What is proposed (``calibrate.py``): the profile's K and
+T, and the simulated hull brought to them and to the measured rps.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from onboard.sim.closed_loop import FloatArray
+from onboard.sim.nomoto import NomotoFitError, identify_nomoto
+from onboard.twin.calibrate import apply_changes, proposal
+from shared.config import ModelProfile
+from shared.runlog import RunLogError, read_run_log
+from shared.telemetry import RunState
+from shared.twin import Identification, RunFit, RunLogSource, SpeedRpsPoint
+
+BoolArray = npt.NDArray[np.bool_]
+
+#: A steady stretch: speed within this share of its mean (assumption: 10 %, since K ∝ U
+#: and T ∝ 1/U, a 10 % spread of speed is a 10 % spread of K and T).
+STEADY_SPEED_SHARE = 0.10
+#: Least RMS rudder activity about its mean a fit accepts (deg): twice the 0.5° peak to
+#: peak onboard/sim/nomoto.py refuses outright, so the response stands above the noise of
+#: the yaw-rate estimate (assumption, checked by the identification tests).
+MIN_EXCITATION_DEG = 0.5
+#: Least duration of the fitted stretch, in Nomoto time constants of the profile
+#: (assumption: ten, for the response to settle several times).
+MIN_DURATION_T = 10.0
+#: Least r² a run's fit must reach to count.
+MIN_R2 = 0.5
+
+
+def _running_steady(log_cols: dict[str, dict[str, FloatArray]]) -> BoolArray:
+    """A mask over the control steps: RUNNING and at a steady speed."""
+    t = log_cols["control"]["t_s"]
+    rs = log_cols["run_state"]
+    state = np.full(t.size, -1.0)
+    if rs["t_s"].size:
+        idx = np.searchsorted(rs["t_s"], t, side="right") - 1
+        ok = idx >= 0
+        state[ok] = rs["state"][idx[ok]]
+    running: BoolArray = state == float(RunState.RUNNING)
+    u = np.interp(t, log_cols["speed"]["t_s"], log_cols["speed"]["u_mps"])
+    if not running.any():
+        return running
+    mean = float(np.median(u[running]))
+    steady: BoolArray = np.abs(u - mean) <= STEADY_SPEED_SHARE * max(mean, 1e-9)
+    return running & steady
+
+
+def _longest(mask: BoolArray) -> slice:
+    best, start, best_len = slice(0, 0), None, 0
+    for i, v in enumerate([*mask.tolist(), False]):
+        if v and start is None:
+            start = i
+        elif not v and start is not None:
+            if i - start > best_len:
+                best, best_len = slice(start, i), i - start
+            start = None
+    return best
+
+
+def _fit_run(src: RunLogSource, t_needed_s: float) -> tuple[RunFit, SpeedRpsPoint | None, float]:
+    """One run's fit, its steady point, and the fit's weight (0: refused)."""
+
+    def refused(why: str, n: int = 0, dur: float = 0.0, u: float = 0.0, exc: float = 0.0) -> RunFit:
+        return RunFit(source=src.name, run_id=src.run_id, samples=n, duration_s=dur,
+                      speed_mps=u, rudder_excitation_deg=exc, nomoto_k_per_s=None,
+                      nomoto_t_s=None, r2=None, refused=why)  # fmt: skip
+
+    try:
+        log = read_run_log(src.data)
+    except RunLogError as bad:
+        return refused(f"not a readable onboard log: {bad}"), None, 0.0
+    missing = [n for n in ("control", "heading", "speed", "run_state") if not log.count(n)]
+    if missing:
+        return refused(f"the log has no {', '.join(missing)} records"), None, 0.0
+    wanted = {"control": ("t_s", "rudder_cmd_rad", "rps_cmd"), "heading": ("t_s", "r_rad_s"),
+              "speed": ("t_s", "u_mps"), "run_state": ("t_s", "state")}  # fmt: skip
+    cols = {
+        name: {f: np.asarray(log.columns(name)[f], dtype=np.float64) for f in fields}
+        for name, fields in wanted.items()
+    }
+    ctl = cols["control"]
+    mask = _running_steady(cols)
+    seg = _longest(mask)
+    t = ctl["t_s"][seg]
+    if t.size < 2:
+        return refused("the log has no running stretch at a steady speed"), None, 0.0
+    rudder = ctl["rudder_cmd_rad"][seg]
+    r = np.interp(t, cols["heading"]["t_s"], cols["heading"]["r_rad_s"])
+    u = float(np.mean(np.interp(t, cols["speed"]["t_s"], cols["speed"]["u_mps"])))
+    rps = float(np.mean(ctl["rps_cmd"][seg]))
+    dur = float(t[-1] - t[0])
+    excitation = math.degrees(float(np.std(rudder)))
+    point = SpeedRpsPoint(source=src.name, speed_mps=u, rps=rps, duration_s=dur)
+    if excitation < MIN_EXCITATION_DEG or dur < t_needed_s:
+        why = (
+            f"too straight or too short to excite the yaw response: rudder {excitation:.2f}° "
+            f"RMS over {dur:.1f} s at a steady speed, a fit needs at least "
+            f"{MIN_EXCITATION_DEG:g}° RMS over {t_needed_s:.1f} s"
+        )
+        return refused(why, t.size, dur, u, excitation), point, 0.0
+    try:
+        fit = identify_nomoto(t, rudder, r, fit_offset=True)
+    except NomotoFitError as exc_fit:
+        return refused(f"no fit: {exc_fit}", t.size, dur, u, excitation), point, 0.0
+    if fit.r2 < MIN_R2:
+        why = f"the fit explains too little of the yaw rate (r² = {fit.r2:.2f} < {MIN_R2:g})"
+        return refused(why, t.size, dur, u, excitation), point, 0.0
+    out = RunFit(source=src.name, run_id=src.run_id, samples=t.size, duration_s=dur,
+                 speed_mps=u, rudder_excitation_deg=excitation, nomoto_k_per_s=fit.K,
+                 nomoto_t_s=fit.T, r2=fit.r2)  # fmt: skip
+    weight = 1.0 / max(fit.K_std**2 / fit.K**2 + fit.T_std**2 / fit.T**2, 1e-12)
+    return out, point, weight
+
+
+def identify_from_logs(profile: ModelProfile, logs: Sequence[RunLogSource]) -> Identification:
+    """K, T and speed ↔ rps from ``logs``, and the profile they propose (module docstring)."""
+    from onboard.sim.model_quantities import model_quantities
+
+    sources = [s.name for s in logs]
+    run_ids = [s.run_id for s in logs if s.run_id is not None]
+    speed0 = max(0.1 * profile.limits.max_speed_mps, 1e-3)
+    if not logs:
+        return Identification(ok=False, reason="no run logs given", sources=[], run_ids=[],
+                              excitation_deg=0.0, excitation_needed_deg=MIN_EXCITATION_DEG,
+                              runs=[], speed_rps=[])  # fmt: skip
+    fits, points, weights = [], [], []
+    for src in logs:
+        t_prof = model_quantities(profile, _log_speed(src) or speed0).nomoto_t_s
+        fit, point, w = _fit_run(src, MIN_DURATION_T * t_prof)
+        fits.append(fit)
+        weights.append(w)
+        if point is not None:
+            points.append(point)
+    good = [(f, w) for f, w in zip(fits, weights, strict=True) if w > 0.0]
+    best_exc = max((f.rudder_excitation_deg for f in fits), default=0.0)
+    common = {"sources": sources, "run_ids": run_ids, "excitation_deg": best_exc,
+              "excitation_needed_deg": MIN_EXCITATION_DEG, "runs": fits,
+              "speed_rps": points}  # fmt: skip
+    if not good:
+        why = "; ".join(f"{f.source}: {f.refused}" for f in fits)
+        return Identification(ok=False, reason=f"nothing learnt, nothing proposed: {why}", **common)
+    wt = np.array([g[1] for g in good])
+    ks = np.array([g[0].nomoto_k_per_s for g in good], dtype=np.float64)
+    ts = np.array([g[0].nomoto_t_s for g in good], dtype=np.float64)
+    K = float(np.sum(wt * ks) / np.sum(wt))
+    T = float(np.sum(wt * ts) / np.sum(wt))
+    U = float(np.mean([g[0].speed_mps for g in good]))
+    good_points = [p for p in points if p.source in {g[0].source for g in good}]
+    changes, previous = proposal(profile, U, K, T, good_points)
+    data = apply_changes(profile, changes).model_dump(mode="json")
+    names = ", ".join(g[0].source for g in good)
+    return Identification(
+        ok=True,
+        reason=f"K = {K:.4g} 1/s, T = {T:.4g} s at {U:.3f} m/s from {names}",
+        nomoto_k_per_s=K,
+        nomoto_t_s=T,
+        nomoto_k_std_per_s=float(np.std(ks)) if ks.size > 1 else None,
+        nomoto_t_std_s=float(np.std(ts)) if ts.size > 1 else None,
+        r2=min(float(g[0].r2 or 0.0) for g in good),
+        speed_mps=U,
+        previous=previous,
+        changes=changes,
+        proposed_profile=data,
+        **common,
+    )
+
+
+def _log_speed(src: RunLogSource) -> float | None:
+    """The run's speed setpoint from the log's header, when it is readable."""
+    try:
+        run = read_run_log(src.data).header.metadata.get("run", {})
+    except RunLogError:
+        return None
+    value = run.get("speed_setpoint_mps") if isinstance(run, dict) else None
+    return float(value) if isinstance(value, int | float) and value > 0 else None
