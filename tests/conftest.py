@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, settings
+
+from tests.postgres import PostgresServer, postgres_server
 
 # Deterministic property tests: the same examples every run (CI and laptops alike).
 settings.register_profile(
@@ -46,3 +49,11 @@ def pytest_terminal_summary(terminalreporter: Any, config: pytest.Config) -> Non
         names = sorted(str(p.relative_to(path)) for p in path.rglob("*.png"))
         terminalreporter.write_sep("-", "figures at report size, for review")
         terminalreporter.write_line(f"{path}: {', '.join(names)}")
+
+
+@pytest.fixture(scope="session")
+def postgres() -> Iterator[PostgresServer]:
+    """One throwaway PostgreSQL server for the session (skipped, saying why, without one);
+    each test takes a database of its own from it (``postgres.new_database()``)."""
+    with postgres_server() as server:
+        yield server

@@ -18,7 +18,7 @@ from typing import Any
 
 from alembic import command
 from alembic.config import Config as AlembicConfig
-from sqlalchemy import Engine, create_engine, event, inspect
+from sqlalchemy import Engine, create_engine, event, inspect, text
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session, sessionmaker
 
@@ -74,12 +74,26 @@ def make_engine(url: str) -> Engine:
     return create_engine(url, pool_pre_ping=True)
 
 
+#: The PostgreSQL advisory lock the migrations hold (any 64-bit number no other program on
+#: the server uses; this one is "tankpilo" in ASCII).
+MIGRATION_LOCK = 0x74616E6B70696C6F
+
+
 def upgrade_to_head(engine: Engine) -> None:
-    """Run the shipped migrations up to the newest schema (nothing to do when there)."""
+    """Run the shipped migrations up to the newest schema (nothing to do when there).
+
+    On PostgreSQL, where several stations may share one archive and start at once, the
+    migrations run under a transaction-level advisory lock: one station migrates, the others
+    wait for its commit and then find the schema at head. (Without it, two stations creating
+    the same tables in two open transactions wait on each other.) SQLite is one station's
+    file; its write lock serialises the migrations by itself.
+    """
     with resources.as_file(MIGRATIONS) as folder:
         cfg = AlembicConfig()
         cfg.set_main_option("script_location", str(folder))
         with engine.begin() as connection:
+            if connection.dialect.name == "postgresql":
+                connection.execute(text("SELECT pg_advisory_xact_lock(:k)"), {"k": MIGRATION_LOCK})
             cfg.attributes["connection"] = connection
             command.upgrade(cfg, "head")
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from collections.abc import Iterator
 from datetime import UTC, datetime
 from pathlib import Path
@@ -32,11 +33,18 @@ from shore.store.db import table_names
 from shore.store.keys import fingerprint, parse_key_hex
 from shore.store.live import LiveSample, LiveWriter, count_live, read_live
 from shore.store.tables import Base
+from tests.postgres import PostgresServer
 
 
-@pytest.fixture
-def store(tmp_path: Path) -> Iterator[Store]:
-    s = open_store(f"sqlite:///{tmp_path / 'shore.sqlite3'}")
+@pytest.fixture(params=["sqlite", "postgresql"])
+def store(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Store]:
+    """The store on a real SQLite file, and on a real PostgreSQL server (the shared archive
+    of several stations: tests/postgres.py; skipped, saying why, where there is none)."""
+    if request.param == "sqlite":
+        url = f"sqlite:///{tmp_path / 'shore.sqlite3'}"
+    else:
+        url = request.getfixturevalue("postgres").new_database()
+    s = open_store(url)
     yield s
     s.close()
 
@@ -67,8 +75,11 @@ def test_migrations_build_the_schema_of_the_tables(store: Store) -> None:
     with store.engine.connect() as c:
         diff = compare_metadata(MigrationContext.configure(c), Base.metadata)
         assert diff == []
-        assert c.execute(text("PRAGMA journal_mode")).scalar() == "wal"
-        assert c.execute(text("PRAGMA foreign_keys")).scalar() == 1
+        if c.dialect.name == "sqlite":
+            assert c.execute(text("PRAGMA journal_mode")).scalar() == "wal"
+            assert c.execute(text("PRAGMA foreign_keys")).scalar() == 1
+        else:
+            assert c.dialect.name == "postgresql"
 
 
 def test_opening_again_keeps_the_data(tmp_path: Path) -> None:
@@ -317,3 +328,38 @@ def test_onboard_log_kept_byte_for_byte(store: Store) -> None:
     with store.session() as s:
         row = logs.get_log(s, run_id)
         assert (row.data, row.size_bytes, row.log_id) == (data, len(data), 7)
+
+
+def test_stations_starting_together_on_one_postgresql_migrate_it_once(
+    postgres: PostgresServer,
+) -> None:
+    """Several stations of a shared archive may start at once on an empty database: each
+    runs the migrations to head, and none fails on the tables another is creating."""
+    for _ in range(3):
+        url = postgres.new_database()
+        start = threading.Barrier(3)
+        errors: list[BaseException] = []
+        stores: list[Store] = []
+
+        def station(
+            url: str, start: threading.Barrier, stores: list[Store], errors: list[BaseException]
+        ) -> None:
+            start.wait(timeout=30)
+            try:
+                stores.append(open_store(url))
+            except Exception as exc:  # what the station would die of
+                errors.append(exc)
+
+        args = (url, start, stores, errors)
+        threads = [threading.Thread(target=station, args=args) for _ in range(3)]
+        for t in threads:
+            t.start()
+        deadline = time.monotonic() + 60.0
+        for t in threads:
+            t.join(timeout=max(0.0, deadline - time.monotonic()))
+        assert not any(t.is_alive() for t in threads), "the stations' migrations hang"
+        assert errors == [] and len(stores) == 3, errors
+        for s in stores:
+            with s.engine.connect() as c:
+                assert compare_metadata(MigrationContext.configure(c), Base.metadata) == []
+            s.close()
