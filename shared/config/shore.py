@@ -18,6 +18,7 @@ Paths (``store.data_dir``) are relative to the configuration file that holds the
 
 from __future__ import annotations
 
+import socket
 from pathlib import Path
 
 from pydantic import ConfigDict, Field, model_validator
@@ -96,6 +97,11 @@ class ShoreStoreSettings(ConfigModel):
     """SQLAlchemy database URL, e.g. ``postgresql+psycopg://tank@labserver/tankpilot`` for
     several tank PCs sharing one archive. When absent: ``sqlite:///<data_dir>/shore.sqlite3``
     (WAL mode)."""
+    station: str | None = Field(default=None, pattern=r"^[A-Za-z0-9_.-]{1,64}$")
+    """This station's name in a shared archive (1–64 of ``A-Z a-z 0-9 _ . -``): the runs it
+    creates carry it, and at start it follows again and fetches the logs of its own runs
+    only, never another station's. Give every station sharing a ``database_url`` its own.
+    When absent: the machine's host name."""
     live_flush_interval_s: float = Field(default=0.5, gt=0.0, le=10.0)
     """Live telemetry is written in one batch this often (s). Assumption: at ≈ 50 values a
     second, half a second keeps batches large enough to cost little, and a shore crash loses
@@ -158,6 +164,11 @@ def resolve_shore_paths(config: ShoreConfig, config_file: str | Path | None) -> 
         data_dir = base / data_dir
     store = config.store.model_copy(update={"data_dir": str(data_dir)})
     return config.model_copy(update={"store": store})
+
+
+def station_name(config: ShoreConfig) -> str:
+    """``store.station``, or the machine's host name (its first 64 characters)."""
+    return config.store.station or socket.gethostname()[:64] or "station"
 
 
 def database_url(config: ShoreConfig) -> str:

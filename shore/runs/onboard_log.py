@@ -45,6 +45,8 @@ class LogFetcher:
         timeout_s: longest one download may take (``runs.log_download_timeout_s``).
         link_errors: what the link raises when it fails (counted as a failed attempt).
         stop: set when the station stops (no new download starts).
+        station: the station's name: only its own runs' logs are fetched (in a shared
+            archive another station's run was on another boat).
     """
 
     def __init__(
@@ -54,8 +56,10 @@ class LogFetcher:
         timeout_s: float,
         link_errors: tuple[type[Exception], ...],
         stop: threading.Event,
+        station: str | None = None,
     ) -> None:
         self.store = store
+        self.station = station
         self.downloads_dir = downloads_dir
         self.timeout_s = timeout_s
         self._failures: tuple[type[Exception], ...] = (*link_errors, OSError, LookupError)
@@ -65,7 +69,9 @@ class LogFetcher:
     def fetch_pending(self, link: LinkPort) -> int:
         """Fetch the log of every ended run still missing it; returns how many were."""
         with self.store.session() as s:
-            pending = [(r.id, r.armed_utc) for r in store_runs.runs_with_log_pending(s)]
+            pending = [
+                (r.id, r.armed_utc) for r in store_runs.runs_with_log_pending(s, self.station)
+            ]
         fetched = 0
         for run_id, armed_utc in pending:
             if self._stop.is_set():

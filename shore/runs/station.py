@@ -33,7 +33,7 @@ from typing import Any, Protocol
 
 from shared.config import ConfigError, ConfigProblem, ModelProfile, RunConfig, run_problems
 from shared.config.loader import parse_config
-from shared.config.shore import ShoreConfig
+from shared.config.shore import ShoreConfig, station_name
 from shared.protocol.params import profile_to_params
 from shared.telemetry import (
     Abort,
@@ -129,6 +129,9 @@ class Station:
         link_errors: tuple[type[Exception], ...] = (),
     ) -> None:
         self.config = config
+        self.name = station_name(config)
+        """This station's name in the store (``store.station``): its own runs are the ones
+        it follows and fetches logs for."""
         self.store = store
         self.hub = hub
         self.view = view
@@ -158,6 +161,7 @@ class Station:
             config.runs.log_download_timeout_s,
             link_errors,
             self._stop,
+            self.name,
         )
         self.link_state_dir = Path(config.store.data_dir) / "link"
 
@@ -210,7 +214,7 @@ class Station:
                 key = profiles.current_key(model)
                 profile = profiles.load_profile(profiles.latest_version(model))
             else:
-                run = store_runs.newest_run(s)
+                run = store_runs.newest_run(s, self.name)
                 if run is None:
                     return
                 m, v = store_runs.model_of(s, run)
@@ -415,9 +419,11 @@ class Station:
         self._publish_run()
 
     def _recover_open_runs(self) -> None:
-        """After a restart: the newest open run is followed again, any older one closed."""
+        """After a restart: the newest open run is followed again, any older one closed —
+        of this station's runs only (in a shared archive another station's open run is
+        that station's to follow)."""
         with self.store.session() as s:
-            open_runs = sorted(store_runs.open_runs(s), key=lambda r: r.id)
+            open_runs = sorted(store_runs.open_runs(s, self.name), key=lambda r: r.id)
             for run in open_runs[:-1]:
                 text = "aborted: the station restarted with a newer run open"
                 store_runs.add_event(s, run, "fault", text)
@@ -454,7 +460,7 @@ class Station:
             if problems:
                 raise ConfigError("settings", _prefixed(problems, "settings."))
             key = profiles.current_key(model)
-            run = store_runs.create_run(s, v, tank_row, key, cfg)
+            run = store_runs.create_run(s, v, tank_row, key, cfg, self.name)
             run_id, key_id, key_bytes, fp = run.id, key.id, key.key, key.fingerprint
             name = model.name
         with self._lock:

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from datetime import UTC, date, datetime, timedelta
 from enum import StrEnum
 
-from sqlalchemy import select
+from sqlalchemy import ColumnElement, select, true
 from sqlalchemy.orm import Session
 
 from shared.config import RunConfig
@@ -79,9 +79,11 @@ def create_run(
     tank: TankRow,
     key: SigningKeyRow,
     settings: RunConfig,
+    station: str = "",
 ) -> RunRow:
-    """A new run in status ``created``."""
+    """A new run in status ``created``, made by ``station``."""
     row = RunRow(
+        station=station,
         model_version_id=version.id,
         tank_id=tank.id,
         signing_key_id=key.id,
@@ -163,19 +165,29 @@ def list_runs(session: Session, f: RunFilter) -> list[RunRow]:
     return list(session.scalars(q))
 
 
-def open_runs(session: Session) -> list[RunRow]:
-    """Runs armed, running or stopping (at most one, unless a crash left more)."""
+def _of_station(station: str | None) -> ColumnElement[bool]:
+    """Runs of ``station`` (and those made before runs had a station); None: every run."""
+    return true() if station is None else RunRow.station.in_([station, ""])
+
+
+def open_runs(session: Session, station: str | None = None) -> list[RunRow]:
+    """Runs armed, running or stopping (at most one a station, unless a crash left more),
+    of ``station`` only when given: in a shared archive the others' are theirs to follow."""
     states = [s.value for s in RunStatus if s.open]
-    return list(session.scalars(select(RunRow).where(RunRow.status.in_(states))))
-
-
-def runs_with_log_pending(session: Session) -> list[RunRow]:
-    q = select(RunRow).where(RunRow.log_pending.is_(True)).order_by(RunRow.id)
+    q = select(RunRow).where(RunRow.status.in_(states), _of_station(station))
     return list(session.scalars(q))
 
 
-def newest_run(session: Session) -> RunRow | None:
-    return session.scalars(select(RunRow).order_by(RunRow.id.desc()).limit(1)).one_or_none()
+def runs_with_log_pending(session: Session, station: str | None = None) -> list[RunRow]:
+    """Ended runs still missing their onboard log (of ``station`` only, when given: another
+    station's log is on another boat)."""
+    q = select(RunRow).where(RunRow.log_pending.is_(True), _of_station(station))
+    return list(session.scalars(q.order_by(RunRow.id)))
+
+
+def newest_run(session: Session, station: str | None = None) -> RunRow | None:
+    q = select(RunRow).where(_of_station(station)).order_by(RunRow.id.desc()).limit(1)
+    return session.scalars(q).one_or_none()
 
 
 def add_event(session: Session, run: RunRow, kind: str, text: str) -> RunEventRow:

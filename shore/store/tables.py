@@ -104,6 +104,9 @@ class RunRow(Base):
     signing_key_id: Mapped[int] = mapped_column(ForeignKey("signing_keys.id"))
     settings_json: Mapped[str] = mapped_column(Text)
     """``RunConfig.model_dump_json()``: what the run was created with."""
+    station: Mapped[str] = mapped_column(String(64), default="", index=True)
+    """The station that made the run (``store.station``) and follows it; empty for runs
+    made before runs had one (migration 0002)."""
     # denormalised from the settings for the list's filters
     speed_mps: Mapped[float] = mapped_column(Float, index=True)
     wave_kind: Mapped[str] = mapped_column(String(16))
