@@ -32,6 +32,8 @@ from typing import Any
 
 WINDOW_S = 10.0
 REPEATS = 3
+#: The system Chromium (Debian's package) and its flags for a headless run on a machine
+#: without a GPU or a sandbox; the dashboard's browser tests (tests/web) launch it the same way.
 CHROMIUM = Path("/usr/bin/chromium")
 FLAGS = [
     "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",

@@ -17,15 +17,10 @@ import uvicorn
 from fastapi import FastAPI
 
 from shore.api.app import build_app
+from shore.cli.bench_web import CHROMIUM, FLAGS
 from shore.runs.station import Station
 from tests.shore.api.conftest import AUTH, TANK_TOML, TOML, station_config
 
-CHROMIUM = Path("/usr/bin/chromium")
-FLAGS = [
-    "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-    "--no-first-run",
-]  # fmt: skip
 TOKEN = "test-operator-token-0123456789"
 WIDE = {"width": 1280, "height": 800}
 TABLET = {"width": 820, "height": 1180}
