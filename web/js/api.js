@@ -70,4 +70,3 @@ export async function request(method, path, { json, body, type, query } = {}) {
 export const get = (path, query) => request("GET", path, { query });
 export const post = (path, json) => request("POST", path, { json: json ?? {} });
 export const put = (path, json) => request("PUT", path, { json });
-export const del = (path) => request("DELETE", path);

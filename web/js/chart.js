@@ -16,9 +16,7 @@ export class StripChart {
     this.spanS = spanS;
     this.height = height;
     this.pending = false;
-    this.lastDrawn = null; // performance.now() of the last frame drawn
-    this.drawnSamples = 0; // samples added so far that a drawn frame showed
-    this.added = 0;
+    this.added = 0; // samples added so far (the canvas's data-samples once drawn)
   }
 
   /** A sample of series `index` at boat time `t`; `stampS`, if given, is when the shore
@@ -96,14 +94,12 @@ export class StripChart {
   }
 
   frame() {
-    this.lastDrawn = performance.now();
     // `tankpilot bench --only web.live` sets window.__tankpilotDelays to an array
     const delays = window.__tankpilotDelays;
     if (Array.isArray(delays) && this.newestStamp && this.newestStamp !== this.recordedStamp) {
       delays.push(Date.now() / 1000 - this.newestStamp);
       this.recordedStamp = this.newestStamp;
     }
-    this.drawnSamples = this.added;
     this.canvas.dataset.samples = String(this.added);
   }
 }

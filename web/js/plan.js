@@ -9,26 +9,25 @@ export class PlanView {
     this.canvas = canvas;
     this.tank = null;    // {length_m, width_m}
     this.beam = null;    // B (m)
-    this.length = null;  // L_pp (m)
     this.offset = 0;     // track setpoint (m)
     this.waves = true;   // band ±B/4 (waves) or ±B/10 (calm)
     this.track = [];     // [[x, δ], ...]
-    this.pose = null;    // {x, delta, psi}
+    this.pose = null;    // {x, delta}
     this.pending = false;
   }
 
-  setRun(tank, beam, length, offset, waves) {
-    Object.assign(this, { tank, beam, length, offset, waves });
+  setRun(tank, beam, offset, waves) {
+    Object.assign(this, { tank, beam, offset, waves });
     this.schedule();
   }
 
-  add(x, delta, psi) {
+  add(x, delta) {
     if (!Number.isFinite(x) || !Number.isFinite(delta)) return;
     const last = this.track[this.track.length - 1];
     if (last && x < last[0] - 5) this.track = []; // a new run from the start zone
     if (!last || Math.abs(x - last[0]) > 0.02 || Math.abs(delta - last[1]) > 0.005) this.track.push([x, delta]);
     if (this.track.length > 20000) this.track.splice(0, this.track.length - 20000);
-    this.pose = { x, delta, psi: Number.isFinite(psi) ? psi : 0 };
+    this.pose = { x, delta };
     this.canvas.dataset.points = String(this.track.length);
     this.canvas.dataset.x = x.toFixed(3);
     this.schedule();

@@ -92,12 +92,3 @@ export function utc(seconds) {
 export function num(x, digits = 2) {
   return x === null || x === undefined || Number.isNaN(x) ? "—" : Number(x).toFixed(digits);
 }
-
-export function download(name, text, type = "text/plain") {
-  const url = URL.createObjectURL(new Blob([text], { type }));
-  const a = el("a", { href: url, download: name });
-  document.body.append(a);
-  a.click();
-  a.remove();
-  setTimeout(() => URL.revokeObjectURL(url), 1000);
-}

@@ -13,7 +13,7 @@ import { banner, clearMessages, el, field, num, setMessage, showProblems, showRe
 const STALE_S = 3;
 
 export function render(main) {
-  const ctx = { models: new Map(), tanks: new Map(), profile: null, tank: null, seen: {} };
+  const ctx = { profile: null, tank: null, seen: {} };
   const digits = {
     state: el("span", { class: "state", id: "run-state" }, "—"),
     speed: el("span", { class: "big", id: "speed" }, "—"),
@@ -181,7 +181,6 @@ export function render(main) {
       const [models, tanks] = await Promise.all([api.get("/api/models"), api.get("/api/tanks")]);
       modelSel.replaceChildren(...models.map((m) => el("option", { value: m.id }, `${m.name} (v${m.latest_version})`)));
       tankSel.replaceChildren(...tanks.map((t) => el("option", { value: t.id }, t.name)));
-      for (const t of tanks) ctx.tanks.set(t.id, t);
       if (!session.run && models.length) await useModel(models[0].id);
     } catch (err) { showRefusal("Models and tanks", err); }
   }
@@ -225,7 +224,7 @@ export function render(main) {
     }
     const waves = run.settings.waves && run.settings.waves.kind && run.settings.waves.kind !== "calm";
     const hull = (ctx.profile && ctx.profile.hull) || {};
-    plan.setRun(ctx.tank, hull.beam_m, hull.length_pp_m, Number(offset.value) || run.settings.track_offset_m || 0, waves);
+    plan.setRun(ctx.tank, hull.beam_m, Number(offset.value) || run.settings.track_offset_m || 0, waves);
     showFroude();
   }
 
@@ -235,7 +234,7 @@ export function render(main) {
     if (p) {
       digits.speed.textContent = num(p.speed_mps, 2);
       digits.delta.textContent = num(p.delta_m, 3);
-      plan.add(p.x_m, p.delta_m, all.attitude ? all.attitude.yaw_rad : 0);
+      plan.add(p.x_m, p.delta_m);
       charts.delta.push(0, p.boat_t_s, p.delta_m);
       charts.speed.push(0, p.boat_t_s, p.speed_mps, p.recv_utc_s);
       const tr = all.track;

@@ -4,7 +4,7 @@
 // with the read-back diff.
 
 import * as api from "../api.js";
-import { banner, clearMessages, download, el, field, setMessage, showProblems, showRefusal, utc } from "../ui.js";
+import { banner, clearMessages, el, field, setMessage, showProblems, showRefusal, utc } from "../ui.js";
 
 export function render(main, id) {
   if (id) return editor(main, id);
