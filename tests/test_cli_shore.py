@@ -5,18 +5,14 @@ SIGTERM."""
 
 from __future__ import annotations
 
-import queue
-import re
 import signal
 import socket
-import subprocess
-import sys
-import threading
 from pathlib import Path
 
 import httpx
 import pytest
 
+from tests.integration.support import start_tankpilot
 from tests.test_cli_check import _run
 
 
@@ -43,32 +39,14 @@ def test_the_station_serves_on_127_0_0_1_and_stops_cleanly(
             f'[server]\nport = 0\n[store]\ndata_dir = "store"\n',
             encoding="utf-8",
         )
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "shore.cli.main", "shore", "--config", str(cfg),
-             "--log-level", "warning"],
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        started = start_tankpilot(
+            "shore", "--config", str(cfg), "--log-level", "warning",
+            expect={"url": r"tankpilot shore station: (http://\S+)",
+                    "token": r"operator token \(made for this start\): (\S+)"},
+            timeout_s=60,
         )  # fmt: skip
-        lines: queue.Queue[str] = queue.Queue()
-        output: list[str] = []
-
-        def pump() -> None:
-            assert proc.stdout is not None
-            for line in proc.stdout:
-                output.append(line)
-                lines.put(line)
-
-        threading.Thread(target=pump, daemon=True).start()
+        proc, output, url = started.proc, started.output, started.said["url"]
         try:
-            url = token = None
-            while token is None:
-                try:
-                    line = lines.get(timeout=60)
-                except queue.Empty:
-                    raise AssertionError("no URL and token:\n" + "".join(output)) from None
-                if m := re.search(r"tankpilot shore station: (http://\S+)", line):
-                    url = m.group(1)
-                if m := re.search(r"operator token \(made for this start\): (\S+)", line):
-                    token = m.group(1)
             assert url is not None and url.startswith("http://127.0.0.1:"), url
             with httpx.Client(base_url=url, timeout=30) as c:
                 health = c.get("/api/health").json()

@@ -1,10 +1,18 @@
-"""What the agent's tests share: a boat configuration made from the shipped ``--sim``
-example, a free UDP port, and readers of the run log's fault and reaction times."""
+"""What the integration tests share: a boat configuration made from the shipped ``--sim``
+example, a free UDP port, readers of the run log's fault and reaction times, and a
+``tankpilot`` command started as its own process (waited for until it says where it is)."""
 
 from __future__ import annotations
 
 import math
+import queue
+import re
 import socket
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,6 +35,81 @@ def free_udp_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
+
+
+@dataclass
+class Started:
+    """A ``tankpilot`` command running as its own process.
+
+    Attributes:
+        proc: the process (stdout and stderr together, as text).
+        said: what each pattern given to :func:`start_tankpilot` matched (its first group).
+        output: every line it has printed so far (a thread keeps reading them).
+    """
+
+    proc: subprocess.Popen[str]
+    said: dict[str, str]
+    output: list[str]
+
+    def text(self) -> str:
+        return "".join(self.output)
+
+
+def start_tankpilot(*args: str, expect: dict[str, str], timeout_s: float) -> Started:
+    """``python -m shore.cli.main *args`` as a process, once every pattern of ``expect``
+    (a name and a regular expression with one group) has matched a line of its output.
+
+    Fails with the output so far when the process ends or ``timeout_s`` passes first, and
+    kills the process then; otherwise stopping it is the caller's part.
+    """
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "shore.cli.main", *args],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    lines: queue.Queue[str | None] = queue.Queue()
+    output: list[str] = []
+
+    def pump() -> None:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            output.append(line)
+            lines.put(line)
+        lines.put(None)  # the output ended: the process has gone
+
+    threading.Thread(target=pump, daemon=True).start()
+    said: dict[str, str] = {}
+    deadline = time.monotonic() + timeout_s
+    try:
+        while len(said) < len(expect):
+            try:
+                line = lines.get(timeout=max(0.1, deadline - time.monotonic()))
+            except queue.Empty:
+                line = None
+            if line is None:
+                missing = ", ".join(sorted(set(expect) - set(said)))
+                raise AssertionError(f"tankpilot {args[0]} never said its {missing}:\n"
+                                     + "".join(output))  # fmt: skip
+            for name, pattern in expect.items():
+                if name not in said and (m := re.search(pattern, line)):
+                    said[name] = m.group(1)
+    except BaseException:
+        proc.kill()
+        proc.wait()
+        raise
+    return Started(proc, said, output)
+
+
+def wait_for(what: str, check: Callable[[], Any], timeout_s: float) -> Any:
+    """``check()``'s first true answer, asked every 0.25 s; fails naming ``what`` after
+    ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        got = check()
+        if got:
+            return got
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}")
+        time.sleep(0.25)
 
 
 def _replace_once(text: str, old: str, new: str) -> str:

@@ -15,12 +15,9 @@ import contextlib
 import io
 import json
 import os
-import queue
 import re
 import signal
 import subprocess
-import sys
-import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -35,6 +32,7 @@ from websockets.sync.client import connect
 
 from shared.runlog import read_run_log
 from shore.export.csv_file import read_csv_sections
+from tests.integration.support import start_tankpilot, wait_for
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(900)]
 
@@ -72,60 +70,29 @@ def _alive(pid: int) -> bool:
 
 @contextlib.contextmanager
 def demo(folder: Path, *extra: str) -> Iterator[Demo]:
-    cmd = [sys.executable, "-m", "shore.cli.main", "demo", "--port", "0", "--data-dir",
-           str(folder), "--baud", str(BAUD), "--run-end-x", str(RUN_END_X_M),
-           "--log-level", "warning", *extra]  # fmt: skip
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    lines: queue.Queue[str] = queue.Queue()
-    output: list[str] = []
-
-    def pump() -> None:
-        assert proc.stdout is not None
-        for line in proc.stdout:
-            output.append(line)
-            lines.put(line)
-
-    threading.Thread(target=pump, daemon=True).start()
-    url = token = None
-    pid = None
-    deadline = time.monotonic() + START_S
+    started = start_tankpilot(
+        "demo", "--port", "0", "--data-dir", str(folder), "--baud", str(BAUD),
+        "--run-end-x", str(RUN_END_X_M), "--log-level", "warning", *extra,
+        expect={"url": r"shore station is at (http://\S+)", "token": r"operator token: (\S+)",
+                "pid": r"pid (\d+)"},
+        timeout_s=START_S,
+    )  # fmt: skip
+    proc, said = started.proc, started.said
+    pid = int(said["pid"])
     try:
-        while pid is None:
-            try:
-                line = lines.get(timeout=max(0.1, deadline - time.monotonic()))
-            except queue.Empty:
-                raise AssertionError("the demo never said it was up:\n" + "".join(output)) from None
-            if m := re.search(r"shore station is at (http://\S+)", line):
-                url = m.group(1)
-            if m := re.search(r"operator token: (\S+)", line):
-                token = m.group(1)
-            if m := re.search(r"pid (\d+)", line):
-                pid = int(m.group(1))
-        assert url and token
-        d = Demo(proc, url, token, pid, folder)
+        d = Demo(proc, said["url"], said["token"], pid, folder)
         yield d
         # Ctrl-C: the demo stops the station and the boat, and nothing it started is left
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=60) == 0, "".join(output)
+        assert proc.wait(timeout=60) == 0, started.text()
         assert not _alive(d.boat_pid)
         assert not (folder / "radio").exists()
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-        if pid is not None and _alive(pid):
+        if _alive(pid):
             os.kill(pid, signal.SIGKILL)
-
-
-def wait_for(what: str, check: Callable[[], Any], timeout_s: float) -> Any:
-    deadline = time.monotonic() + timeout_s
-    while True:
-        got = check()
-        if got:
-            return got
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}")
-        time.sleep(0.25)
 
 
 def live_value(d: Demo, key: str, check: Callable[[dict[str, Any]], bool], timeout_s: float) -> Any:

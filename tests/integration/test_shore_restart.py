@@ -8,16 +8,10 @@ before the crash: every onboard record is in the archive."""
 from __future__ import annotations
 
 import contextlib
-import queue
-import re
 import signal
 import subprocess
-import sys
-import threading
-import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 import httpx
 import pytest
@@ -28,6 +22,7 @@ from shared.protocol.signing import load_key
 from shared.runlog import read_run_log
 from shore.cli.demo import TANK, boat_config, seed_store, start_boat, stop_boat, wait_for_radio
 from shore.export.csv_file import read_csv_sections
+from tests.integration.support import start_tankpilot, wait_for
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(900)]
 
@@ -42,37 +37,15 @@ LOG_S = 600.0
 def shore(config: Path) -> Iterator[tuple[subprocess.Popen[str], str, str]]:
     """``tankpilot shore --config`` as a process: (process, URL, token); stopped
     with Ctrl-C at the end (killed if it does not stop)."""
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "shore.cli.main", "shore", "--config", str(config),
-         "--log-level", "warning"],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    started = start_tankpilot(
+        "shore", "--config", str(config), "--log-level", "warning",
+        expect={"url": r"tankpilot shore station: (http://\S+)",
+                "token": r"operator token \(.*\): (\S+)"},
+        timeout_s=START_S,
     )  # fmt: skip
-    lines: queue.Queue[str] = queue.Queue()
-    output: list[str] = []
-
-    def pump() -> None:
-        assert proc.stdout is not None
-        for line in proc.stdout:
-            output.append(line)
-            lines.put(line)
-
-    threading.Thread(target=pump, daemon=True).start()
+    proc = started.proc
     try:
-        url = token = None
-        deadline = time.monotonic() + START_S
-        while token is None:
-            try:
-                line = lines.get(timeout=max(0.1, deadline - time.monotonic()))
-            except queue.Empty:
-                raise AssertionError(
-                    "the station never said it was up:\n" + "".join(output)
-                ) from None
-            if m := re.search(r"tankpilot shore station: (http://\S+)", line):
-                url = m.group(1)
-            if m := re.search(r"operator token \(.*\): (\S+)", line):
-                token = m.group(1)
-        assert url is not None
-        yield proc, url, token
+        yield proc, started.said["url"], started.said["token"]
     finally:
         if proc.poll() is None:
             proc.send_signal(signal.SIGINT)
@@ -81,17 +54,6 @@ def shore(config: Path) -> Iterator[tuple[subprocess.Popen[str], str, str]]:
             except subprocess.TimeoutExpired:
                 proc.kill()
         proc.wait()
-
-
-def wait_for(what: str, check: Callable[[], Any], timeout_s: float) -> Any:
-    deadline = time.monotonic() + timeout_s
-    while True:
-        got = check()
-        if got:
-            return got
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}")
-        time.sleep(0.25)
 
 
 def test_a_shore_killed_mid_run_completes_the_record_when_started_again(tmp_path: Path) -> None:

@@ -19,7 +19,8 @@ from playwright.sync_api import Page, expect
 
 from shared.runlog import read_run_log
 from shore.export.csv_file import read_csv_sections
-from tests.integration.test_shore_demo import LOG_S, RUN_S, START_S, demo, wait_for
+from tests.integration.support import wait_for
+from tests.integration.test_shore_demo import LOG_S, RUN_S, START_S, demo
 from tests.web.conftest import screenshots
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow, pytest.mark.timeout(900)]
