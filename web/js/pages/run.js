@@ -23,11 +23,13 @@ export function render(main, id) {
   const box = el("div", { id: "run" });
   main.append(el("p", {}, el("a", { href: "#/runs" }, "← all runs")), box);
   let timer = null;
+  let left = false; // the operator went to another page: a read still under way is dropped
   load();
 
   async function load() {
     let run;
-    try { run = await api.get(`/api/runs/${id}`); } catch (err) { showRefusal(`Run ${id}`, err); return; }
+    try { run = await api.get(`/api/runs/${id}`); } catch (err) { if (!left) showRefusal(`Run ${id}`, err); return; }
+    if (left) return;
     // while the run is open or its log is still coming, read it again every few seconds
     clearTimeout(timer);
     const ended = run.status === "completed" || run.status === "aborted";
@@ -92,5 +94,5 @@ export function render(main, id) {
     else load();
   }
   const row = (k, v) => el("tr", {}, el("th", {}, k), el("td", {}, v));
-  return () => clearTimeout(timer);
+  return () => { left = true; clearTimeout(timer); };
 }
