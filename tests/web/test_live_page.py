@@ -128,3 +128,21 @@ def test_the_page_survives_a_server_restart(page: Page, tmp_path: Path) -> None:
         expect(page.locator("#run-state")).not_to_have_text("reconnecting")
     finally:
         second.stop()
+
+
+def test_what_the_station_held_before_the_page_opened_is_not_shown_as_live(
+    page: Page, shore: Shore
+) -> None:
+    """The first message on /ws/live is the hub's newest value of every key, however old:
+    shown, but as stale, until the boat sends it again; an attitude arriving after it is
+    live (its digit turns live on the page's next look, and the old position's does not)."""
+    stream = samples(1, t0_s=100.0)
+    position = next(s for s in stream if key_of(s.value) == "position")
+    attitude = next(s for s in stream if key_of(s.value) == "attitude")
+    shore.station.hub.publish("position", as_json(position))
+    page.goto(f"{shore.url}/#/live")
+    expect(page.locator("#speed")).to_have_text(f"{position.value.speed_mps:.2f}")
+    shore.station.hub.publish("attitude", as_json(attitude))
+    expect(page.locator("#psi")).to_have_class("big", timeout=10_000)
+    assert page.locator("#speed").get_attribute("class") == "big stale"
+    assert page.locator("#delta").get_attribute("class") == "big stale"

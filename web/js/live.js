@@ -1,6 +1,9 @@
 // The live values: one WebSocket to /ws/live ({"seq": n, "values": {key: value}}, the
 // newest value of each key; shore/live/hub.py), reconnecting by itself. While the socket is
 // down the page says "reconnecting" and every value counts as stale: nothing shown is live.
+// The first message on each connection is the hub's newest value of every key, however old:
+// its listeners are told so (`snapshot`), and none of it counts as just arrived. (The hub
+// is never empty: the station publishes the `run` key as it starts.)
 
 const RETRY_MS = [250, 500, 1000, 2000, 3000];
 
@@ -25,6 +28,7 @@ export class LiveFeed {
     if (this.closed) return;
     const ws = new WebSocket(this.url());
     this.ws = ws;
+    let snapshot = true;
     ws.onopen = () => {
       this.tries = 0;
       this.values = {};  // the first message after (re)connecting has every key's newest value
@@ -36,7 +40,8 @@ export class LiveFeed {
       const changed = msg.values || {};
       Object.assign(this.values, changed);
       const now = performance.now();
-      for (const fn of this.listeners) fn(changed, this.values, now);
+      for (const fn of this.listeners) fn(changed, this.values, now, snapshot);
+      snapshot = false;
     };
     ws.onclose = () => {
       this.setConnected(false);
@@ -54,7 +59,7 @@ export class LiveFeed {
     for (const fn of this.stateListeners) fn(up);
   }
 
-  /** fn(changed, all, performanceNow) on each message; returns the unsubscribe. */
+  /** fn(changed, all, performanceNow, snapshot) on each message; returns the unsubscribe. */
   onValues(fn) { this.listeners.add(fn); return () => this.listeners.delete(fn); }
   onState(fn) { this.stateListeners.add(fn); return () => this.stateListeners.delete(fn); }
 

@@ -228,8 +228,10 @@ export function render(main) {
     showFroude();
   }
 
-  function onValues(changed, all, now, initial = false) {
-    if (!initial) for (const k of Object.keys(changed)) ctx.seen[k] = now;
+  /** `snapshot`: the newest values the station had, not values arriving now (stale until
+   * their next arrival). */
+  function onValues(changed, all, now, snapshot) {
+    if (!snapshot) for (const k of Object.keys(changed)) ctx.seen[k] = now;
     const p = changed.position;
     if (p) {
       digits.speed.textContent = num(p.speed_mps, 2);
