@@ -57,3 +57,14 @@ def postgres() -> Iterator[PostgresServer]:
     each test takes a database of its own from it (``postgres.new_database()``)."""
     with postgres_server() as server:
         yield server
+
+
+@pytest.fixture(scope="session")
+def browser_type_launch_args(browser_type_launch_args: dict[str, Any]) -> dict[str, Any]:
+    """Every browser test (pytest-playwright's ``browser`` and ``page``) drives the system
+    Chromium, headless, with the bench's flags: one browser per session, one definition."""
+    from shore.cli.bench_web import CHROMIUM, FLAGS
+
+    assert CHROMIUM.exists(), "the browser tests drive the system Chromium at /usr/bin/chromium"
+    return {**browser_type_launch_args, "executable_path": str(CHROMIUM), "args": FLAGS,
+            "headless": True}  # fmt: skip

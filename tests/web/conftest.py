@@ -17,20 +17,12 @@ import uvicorn
 from fastapi import FastAPI
 
 from shore.api.app import build_app
-from shore.cli.bench_web import CHROMIUM, FLAGS
 from shore.runs.station import Station
 from tests.shore.api.conftest import AUTH, TANK_TOML, TOML, station_config
 
 TOKEN = "test-operator-token-0123456789"
 WIDE = {"width": 1280, "height": 800}
 TABLET = {"width": 820, "height": 1180}
-
-
-@pytest.fixture(scope="session")
-def browser_type_launch_args(browser_type_launch_args: dict[str, Any]) -> dict[str, Any]:
-    assert CHROMIUM.exists(), "the browser tests drive the system Chromium at /usr/bin/chromium"
-    return {**browser_type_launch_args, "executable_path": str(CHROMIUM), "args": FLAGS,
-            "headless": True}  # fmt: skip
 
 
 @pytest.fixture(scope="session")
