@@ -1,16 +1,16 @@
-"""What archived onboard logs teach about the model: Nomoto K and T, and speed ↔ rps.
+"""What archived onboard logs teach about the model: its yaw response (Nomoto K and T) and
+speed ↔ rps.
 
 From each log (``shared.runlog``): the loop steps while RUNNING at a steady speed (within
-:data:`STEADY_SPEED_SHARE` of the mean), the commanded rudder (``control.rudder_cmd_rad``),
-the estimator's bias-corrected yaw rate (``heading.r_rad_s``), the speed estimate and the
-commanded propeller rate. K and T come from the output-error fit of ``onboard/sim/nomoto.py``
-(with a rudder offset), run by run; runs are combined weighted by their standard errors.
-Speed ↔ rps: the mean speed and rps of each run's steady stretch.
+:data:`STEADY_SPEED_SHARE` of the median), the commanded rudder and propeller rate
+(``control``), the estimator's bias-corrected yaw rate (``heading.r_rad_s``) and speed
+(``speed.u_mps``). The hull's yaw damping and inertia are fitted to all runs at once by
+replaying them on the MMG model (``yaw_fit.py``, which says why not a first-order fit);
+K and T are the fitted hull's. Speed ↔ rps: the mean speed and rps of each run's stretch.
 
 A run without enough rudder activity, or too short for the yaw response to show, teaches
 nothing: it is refused with the excitation it measured and the excitation a fit needs; when
-no run is left, nothing is proposed. What is proposed (``calibrate.py``): the profile's K and
-T, and the simulated hull brought to them and to the measured rps.
+no run is left, nothing is proposed. What is proposed: ``calibrate.py``.
 """
 
 from __future__ import annotations
@@ -22,8 +22,8 @@ import numpy as np
 import numpy.typing as npt
 
 from onboard.sim.closed_loop import FloatArray
-from onboard.sim.nomoto import NomotoFitError, identify_nomoto
 from onboard.twin.calibrate import apply_changes, proposal
+from onboard.twin.yaw_fit import YawRecord, fit_yaw
 from shared.config import ModelProfile
 from shared.runlog import RunLogError, read_run_log
 from shared.telemetry import RunState
@@ -39,9 +39,9 @@ STEADY_SPEED_SHARE = 0.10
 #: the yaw-rate estimate (assumption, checked by the identification tests).
 MIN_EXCITATION_DEG = 0.5
 #: Least duration of the fitted stretch, in Nomoto time constants of the profile
-#: (assumption: ten, for the response to settle several times).
-MIN_DURATION_T = 10.0
-#: Least r² a run's fit must reach to count.
+#: (assumption: five, for the response to settle several times).
+MIN_DURATION_T = 5.0
+#: Least r² the replayed yaw rate must reach for a proposal.
 MIN_R2 = 0.5
 
 
@@ -75,21 +75,23 @@ def _longest(mask: BoolArray) -> slice:
     return best
 
 
-def _fit_run(src: RunLogSource, t_needed_s: float) -> tuple[RunFit, SpeedRpsPoint | None, float]:
-    """One run's fit, its steady point, and the fit's weight (0: refused)."""
+def _stretch(
+    src: RunLogSource, t_needed_s: float
+) -> tuple[RunFit, SpeedRpsPoint | None, YawRecord | None]:
+    """One run's steady running stretch, its speed ↔ rps point and its yaw record (None:
+    refused, the reason in the fit)."""
 
     def refused(why: str, n: int = 0, dur: float = 0.0, u: float = 0.0, exc: float = 0.0) -> RunFit:
         return RunFit(source=src.name, run_id=src.run_id, samples=n, duration_s=dur,
-                      speed_mps=u, rudder_excitation_deg=exc, nomoto_k_per_s=None,
-                      nomoto_t_s=None, r2=None, refused=why)  # fmt: skip
+                      speed_mps=u, rudder_excitation_deg=exc, refused=why)  # fmt: skip
 
     try:
         log = read_run_log(src.data)
     except RunLogError as bad:
-        return refused(f"not a readable onboard log: {bad}"), None, 0.0
+        return refused(f"not a readable onboard log: {bad}"), None, None
     missing = [n for n in ("control", "heading", "speed", "run_state") if not log.count(n)]
     if missing:
-        return refused(f"the log has no {', '.join(missing)} records"), None, 0.0
+        return refused(f"the log has no {', '.join(missing)} records"), None, None
     wanted = {"control": ("t_s", "rudder_cmd_rad", "rps_cmd"), "heading": ("t_s", "r_rad_s"),
               "speed": ("t_s", "u_mps"), "run_state": ("t_s", "state")}  # fmt: skip
     cols = {
@@ -97,37 +99,28 @@ def _fit_run(src: RunLogSource, t_needed_s: float) -> tuple[RunFit, SpeedRpsPoin
         for name, fields in wanted.items()
     }
     ctl = cols["control"]
-    mask = _running_steady(cols)
-    seg = _longest(mask)
+    seg = _longest(_running_steady(cols))
     t = ctl["t_s"][seg]
     if t.size < 2:
-        return refused("the log has no running stretch at a steady speed"), None, 0.0
+        return refused("the log has no running stretch at a steady speed"), None, None
     rudder = ctl["rudder_cmd_rad"][seg]
     r = np.interp(t, cols["heading"]["t_s"], cols["heading"]["r_rad_s"])
-    u = float(np.mean(np.interp(t, cols["speed"]["t_s"], cols["speed"]["u_mps"])))
-    rps = float(np.mean(ctl["rps_cmd"][seg]))
+    u_all = np.interp(t, cols["speed"]["t_s"], cols["speed"]["u_mps"])
+    u = float(np.mean(u_all))
     dur = float(t[-1] - t[0])
     excitation = math.degrees(float(np.std(rudder)))
-    point = SpeedRpsPoint(source=src.name, speed_mps=u, rps=rps, duration_s=dur)
+    point = SpeedRpsPoint(source=src.name, speed_mps=u, rps=float(np.mean(ctl["rps_cmd"][seg])),
+                          duration_s=dur)  # fmt: skip
     if excitation < MIN_EXCITATION_DEG or dur < t_needed_s:
         why = (
             f"too straight or too short to excite the yaw response: rudder {excitation:.2f}° "
             f"RMS over {dur:.1f} s at a steady speed, a fit needs at least "
             f"{MIN_EXCITATION_DEG:g}° RMS over {t_needed_s:.1f} s"
         )
-        return refused(why, t.size, dur, u, excitation), point, 0.0
-    try:
-        fit = identify_nomoto(t, rudder, r, fit_offset=True)
-    except NomotoFitError as exc_fit:
-        return refused(f"no fit: {exc_fit}", t.size, dur, u, excitation), point, 0.0
-    if fit.r2 < MIN_R2:
-        why = f"the fit explains too little of the yaw rate (r² = {fit.r2:.2f} < {MIN_R2:g})"
-        return refused(why, t.size, dur, u, excitation), point, 0.0
-    out = RunFit(source=src.name, run_id=src.run_id, samples=t.size, duration_s=dur,
-                 speed_mps=u, rudder_excitation_deg=excitation, nomoto_k_per_s=fit.K,
-                 nomoto_t_s=fit.T, r2=fit.r2)  # fmt: skip
-    weight = 1.0 / max(fit.K_std**2 / fit.K**2 + fit.T_std**2 / fit.T**2, 1e-12)
-    return out, point, weight
+        return refused(why, t.size, dur, u, excitation), point, None
+    fit = RunFit(source=src.name, run_id=src.run_id, samples=t.size, duration_s=dur,
+                 speed_mps=u, rudder_excitation_deg=excitation)  # fmt: skip
+    return fit, point, YawRecord(t, rudder, ctl["rps_cmd"][seg], float(u_all[0]), r)
 
 
 def identify_from_logs(profile: ModelProfile, logs: Sequence[RunLogSource]) -> Identification:
@@ -141,40 +134,42 @@ def identify_from_logs(profile: ModelProfile, logs: Sequence[RunLogSource]) -> I
         return Identification(ok=False, reason="no run logs given", sources=[], run_ids=[],
                               excitation_deg=0.0, excitation_needed_deg=MIN_EXCITATION_DEG,
                               runs=[], speed_rps=[])  # fmt: skip
-    fits, points, weights = [], [], []
+    fits, points, records = [], [], []
     for src in logs:
         t_prof = model_quantities(profile, _log_speed(src) or speed0).nomoto_t_s
-        fit, point, w = _fit_run(src, MIN_DURATION_T * t_prof)
+        fit, point, record = _stretch(src, MIN_DURATION_T * t_prof)
         fits.append(fit)
-        weights.append(w)
         if point is not None:
             points.append(point)
-    good = [(f, w) for f, w in zip(fits, weights, strict=True) if w > 0.0]
+        if record is not None:
+            records.append(record)
     best_exc = max((f.rudder_excitation_deg for f in fits), default=0.0)
     common = {"sources": sources, "run_ids": run_ids, "excitation_deg": best_exc,
               "excitation_needed_deg": MIN_EXCITATION_DEG, "runs": fits,
               "speed_rps": points}  # fmt: skip
-    if not good:
+    if not records:
         why = "; ".join(f"{f.source}: {f.refused}" for f in fits)
         return Identification(ok=False, reason=f"nothing learnt, nothing proposed: {why}", **common)
-    wt = np.array([g[1] for g in good])
-    ks = np.array([g[0].nomoto_k_per_s for g in good], dtype=np.float64)
-    ts = np.array([g[0].nomoto_t_s for g in good], dtype=np.float64)
-    K = float(np.sum(wt * ks) / np.sum(wt))
-    T = float(np.sum(wt * ts) / np.sum(wt))
-    U = float(np.mean([g[0].speed_mps for g in good]))
-    good_points = [p for p in points if p.source in {g[0].source for g in good}]
-    changes, previous = proposal(profile, U, K, T, good_points)
+    yaw = fit_yaw(profile, records)
+    if not yaw.r2 >= MIN_R2:
+        why = (
+            f"the fitted hull explains too little of the yaw rate (r² = {yaw.r2:.2f} < {MIN_R2:g})"
+        )
+        return Identification(ok=False, reason=f"nothing proposed: {why}", r2=yaw.r2, **common)
+    good = [f for f in fits if f.refused is None]
+    U = float(np.mean([f.speed_mps for f in good]))
+    good_points = [p for p in points if p.source in {f.source for f in good}]
+    changes, previous, (K, T) = proposal(profile, U, yaw.changes, good_points)
     data = apply_changes(profile, changes).model_dump(mode="json")
-    names = ", ".join(g[0].source for g in good)
+    names = ", ".join(f.source for f in good)
     return Identification(
         ok=True,
-        reason=f"K = {K:.4g} 1/s, T = {T:.4g} s at {U:.3f} m/s from {names}",
+        reason=f"K = {K:.4g} 1/s, T = {T:.4g} s at {U:.3f} m/s from {names} (r² = {yaw.r2:.3f})",
         nomoto_k_per_s=K,
         nomoto_t_s=T,
-        nomoto_k_std_per_s=float(np.std(ks)) if ks.size > 1 else None,
-        nomoto_t_std_s=float(np.std(ts)) if ts.size > 1 else None,
-        r2=min(float(g[0].r2 or 0.0) for g in good),
+        r2=yaw.r2,
+        rms_residual_rad_s=yaw.rms_residual_rad_s,
+        rudder_offset_deg=math.degrees(yaw.rudder_offset_rad),
         speed_mps=U,
         previous=previous,
         changes=changes,

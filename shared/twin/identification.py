@@ -22,17 +22,14 @@ class RunLogSource(_Frozen):
 
 
 class RunFit(_Frozen):
-    """The yaw fit of one run's straight, running part."""
+    """One run's stretch the fit used: running at a steady speed."""
 
     source: str
     run_id: int | None
-    samples: int = Field(description="loop steps fitted")
-    duration_s: float = Field(description="running time fitted (s)")
+    samples: int = Field(description="loop steps of the stretch")
+    duration_s: float = Field(description="running time of the stretch (s)")
     speed_mps: float = Field(description="mean speed over it (m/s)")
     rudder_excitation_deg: float = Field(description="RMS of the rudder about its mean (deg)")
-    nomoto_k_per_s: float | None
-    nomoto_t_s: float | None
-    r2: float | None = Field(description="coefficient of determination of the yaw rate")
     refused: str | None = Field(default=None, description="why this run taught nothing")
 
 
@@ -54,9 +51,15 @@ class Identification(_Frozen):
     run_ids: list[int]
     nomoto_k_per_s: float | None = None
     nomoto_t_s: float | None = None
-    nomoto_k_std_per_s: float | None = None
-    nomoto_t_std_s: float | None = None
-    r2: float | None = Field(default=None, description="the weakest run's r² on the yaw rate")
+    r2: float | None = Field(
+        default=None, description="coefficient of determination of the replayed yaw rate"
+    )
+    rms_residual_rad_s: float | None = Field(
+        default=None, description="RMS of the logged minus the replayed yaw rate (rad/s)"
+    )
+    rudder_offset_deg: float | None = Field(
+        default=None, description="the rudder offset the fit found (the model's asymmetry)"
+    )
     speed_mps: float | None = Field(default=None, description="the runs' mean speed (m/s)")
     excitation_deg: float = Field(description="the best run's RMS rudder excitation (deg)")
     excitation_needed_deg: float = Field(description="the least excitation a fit accepts (deg)")

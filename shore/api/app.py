@@ -34,6 +34,7 @@ from shore.api.routes import (
     runs,
     tanks,
     trace,
+    twin_models,
 )
 from shore.api.routes import twin as twin_routes
 from shore.live.hub import LiveHub
@@ -109,7 +110,18 @@ def create_app(
     app.state.config = config
     app.state.twin = twin
     problems.install(app)
-    for module in (health, model_files, models, tanks, runs, downloads, trace, twin_routes, live):
+    for module in (
+        health,
+        model_files,
+        models,
+        tanks,
+        runs,
+        downloads,
+        trace,
+        twin_routes,
+        twin_models,
+        live,
+    ):
         app.include_router(module.router)
     return app
 

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from onboard.sim.errors import SimulationDiverged
 from shared.config import ConfigError
 from shared.protocol.signing import KeyFileError, PassphraseError
-from shore.cli import bench, check, demo, docs, keygen, shore, sim, tune
+from shore.cli import bench, check, demo, docs, identify, keygen, shore, sim, tune
 from shore.cli.demo import DemoError
 
 
@@ -30,7 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
         "shore station.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for module in (check, keygen, sim, bench, tune, shore, demo, docs):
+    for module in (check, keygen, sim, bench, tune, identify, shore, demo, docs):
         module.register(sub)
     return parser
 

@@ -1,7 +1,8 @@
 """The run's twin (docs/TWIN.md): ``POST /api/runs/{id}/preview`` flies the run as set up on
 the virtual tank (off the event loop, one at a time, its progress polled here and published
 on the live hub as ``preview``); ``GET /api/runs/{id}/preview`` and ``GET /api/previews/{job}``
-read it. Without a twin (a station started without the virtual tank) they answer 503."""
+read it; ``GET /api/runs/{id}/compare`` sets the run's measurement against its prediction.
+Without a twin (a station started without the virtual tank) they answer 503."""
 
 from __future__ import annotations
 
@@ -15,7 +16,10 @@ from pydantic import BaseModel, Field
 from shared.config import ConfigError, ConfigProblem, ModelProfile, RunConfig, Tank
 from shared.config.loader import parse_config
 from shared.twin import Prediction
+from shared.twin.compare import Comparison, compare
 from shore.api.deps import OPERATOR, StationDep
+from shore.export.timeline import timeline
+from shore.runs.archive import run_archive
 from shore.runs.station import Station
 from shore.store import profiles, tanks
 from shore.store import runs as store_runs
@@ -154,3 +158,46 @@ def preview_job(job_id: int, request: Request) -> PreviewJobOut:
     if job is None:
         raise NotFoundError("preview job", job_id)
     return job_out(job)
+
+
+class CompareOut(BaseModel):
+    run_id: int
+    stage: str = Field(description="the archive's stage the measurement comes from")
+    prediction_job_id: int = Field(description="the preview the run is compared with")
+    comparison: Comparison | None = Field(
+        description="None when the run never covered its measured stretch"
+    )
+    prediction: Prediction
+
+
+def _compare(station: Station, jobs: PreviewJobs, run_id: int) -> CompareOut:
+    profile, tank, stored = run_setup(station, run_id)
+    archive = run_archive(station.store, run_id)  # 404 for a run never armed
+    job = jobs.latest_done(run_id)
+    if job is None or job.settings != stored:
+        job = jobs.submit(run_id, profile, tank, stored)
+        job.done.wait(WAIT_S)
+    if job.prediction is None:
+        raise TwinUnavailable(f"the run's preview did not finish: {job.error or job.status}")
+    cols = timeline(archive).columns
+    comparison = compare(
+        job.prediction,
+        cols["x_m"].values,
+        cols["delta_m"].values,
+        cols["u_mps"].values,
+        cols["rudder_cmd_rad"].values,
+        stored.start_x_m,
+        stored.end_x_m,
+    )
+    return CompareOut(run_id=run_id, stage=archive.stage, prediction_job_id=job.id,
+                      comparison=comparison, prediction=job.prediction)  # fmt: skip
+
+
+@router.get("/api/runs/{run_id}/compare", response_model=CompareOut)
+async def compare_run(run_id: int, request: Request, station: StationDep) -> CompareOut:
+    """The run as measured against its prediction (its newest preview of the stored
+    settings, flown now when there is none): the RMS track difference, the speed bias and
+    the rudder the model did not predict, over start_x_m to end_x_m. 404 for a run never
+    armed; 503 without a twin."""
+    jobs = jobs_of(request)
+    return await run_in_threadpool(_compare, station, jobs, run_id)
