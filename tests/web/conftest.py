@@ -18,6 +18,7 @@ from fastapi import FastAPI
 
 from shore.api.app import build_app
 from shore.runs.station import Station
+from shore.twin.ports import Twin
 from tests.shore.api.conftest import AUTH, TANK_TOML, TOML, station_config
 
 TOKEN = "test-operator-token-0123456789"
@@ -66,8 +67,8 @@ class Shore:
         assert not self.thread.is_alive(), "uvicorn did not stop"
 
 
-def serve(folder: Path, port: int = 0) -> Shore:
-    app = build_app(station_config(folder), TOKEN)
+def serve(folder: Path, port: int = 0, twin: Twin | None = None) -> Shore:
+    app = build_app(station_config(folder), TOKEN, twin=twin)
     server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
     thread = threading.Thread(target=server.run, name="uvicorn-dashboard", daemon=True)
     thread.start()

@@ -1,8 +1,8 @@
 // The plan view: the tank from above on a 2D canvas (no WebGL): x along the tank from the
 // LRF end to the right, δ (+ starboard) downwards, so starboard is at the bottom; δ is drawn
 // to a larger scale than x, so that centimetres show. The walls, the track setpoint, the
-// allowance band (±B/4 in waves, ±B/10 in calm water: the paper's), the trajectory so far
-// and the model now.
+// allowance band (±B/4 in waves, ±B/10 in calm water: the paper's), the twin's predicted
+// track dashed with its band (docs/TWIN.md), the trajectory so far and the model now.
 
 export class PlanView {
   constructor(canvas) {
@@ -13,7 +13,15 @@ export class PlanView {
     this.waves = true;   // band ±B/4 (waves) or ±B/10 (calm)
     this.track = [];     // [[x, δ], ...]
     this.pose = null;    // {x, delta}
+    this.prediction = null; // {x: [...], delta: [...], band} from the twin
     this.pending = false;
+  }
+
+  /** The twin's predicted δ(x), drawn dashed with its ±band; null clears it. */
+  setPrediction(xs, deltas, band) {
+    this.prediction = xs ? { x: xs, delta: deltas, band } : null;
+    this.canvas.dataset.predicted = String(xs ? xs.length : 0);
+    this.schedule();
   }
 
   setRun(tank, beam, offset, waves) {
@@ -68,6 +76,18 @@ export class PlanView {
     g.setLineDash([]);
     g.fillText("port", X(L) - 30, Y(-W / 2) + 14);
     g.fillText("starboard", X(L) - 62, Y(W / 2) - 4);
+    if (this.prediction && this.prediction.x.length > 1) {
+      const { x: px, delta: pd, band } = this.prediction;
+      const line = (dy) => {
+        g.beginPath(); g.moveTo(X(px[0]), Y(pd[0] + dy));
+        for (let i = 1; i < px.length; i++) g.lineTo(X(px[i]), Y(pd[i] + dy));
+        g.stroke();
+      };
+      g.strokeStyle = "#6a00a8"; g.lineWidth = 2; g.setLineDash([6, 4]); line(0);
+      g.lineWidth = 1; g.setLineDash([2, 4]); line(band); line(-band);
+      g.setLineDash([]);
+      g.fillStyle = "#6a00a8"; g.fillText("twin (dashed)", X(0) + 4, Y(W / 2) - 4);
+    }
     if (this.track.length > 1) {
       g.strokeStyle = "#b00000"; g.lineWidth = 2; g.beginPath();
       g.moveTo(X(this.track[0][0]), Y(this.track[0][1]));

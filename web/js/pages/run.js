@@ -1,7 +1,9 @@
-// A run's own page: its settings and the profile version it ran with, its archive's stage,
-// its figures (/report), its notes, a download for every format.
+// A run's own page: its settings and the profile version it ran with, the twin (a preview
+// before arming, the comparison after), its archive's stage, its figures (/report), its
+// notes, a download for every format.
 
 import * as api from "../api.js";
+import { twinCard } from "../twin.js";
 import { banner, el, num, showRefusal, utc } from "../ui.js";
 
 const FORMATS = [
@@ -24,6 +26,7 @@ export function render(main, id) {
   main.append(el("p", {}, el("a", { href: "#/runs" }, "← all runs")), box);
   let timer = null;
   let left = false; // the operator went to another page: a read still under way is dropped
+  const twin = twinCard(showRefusal); // kept across re-reads: a preview is not lost
   load();
 
   async function load() {
@@ -38,6 +41,7 @@ export function render(main, id) {
     const settled = ended && !run.log_pending && (run.stage !== "log" || unmergeable);
     if (!settled && run.stage !== "none") timer = setTimeout(refreshUnlessTyping, REFRESH_MS);
     const s = run.settings;
+    twin.update(run);
     const notes = el("ul", { id: "notes" }, ...run.notes.map((n) => el("li", {}, `${utc(n.utc)}: ${n.text}`)));
     const noteText = el("textarea", { id: "note-text", name: "note", rows: 2, cols: 50 });
     const noteMsg = el("span", { class: "msg", id: "note-msg" });
@@ -57,6 +61,7 @@ export function render(main, id) {
           row("Waves", s.waves ? `${s.waves.kind}${s.waves.kind !== "calm" ? `, H ${s.waves.height_m} m, λ ${s.waves.length_m} m` : ""}` : "—"),
           row("Created", utc(run.created_utc)), row("Armed", utc(run.armed_utc)), row("Started", utc(run.started_utc)),
           row("Ended", utc(run.ended_utc))))),
+      twin.card,
       el("section", { class: "card" }, el("h2", {}, "Archive"),
         el("p", { id: "stage", "data-stage": run.stage }, STAGE_WORDS[run.stage] || run.stage),
         el("p", {}, `${run.live_samples} live samples`, run.log ? `; onboard log ${run.log.log_id}, ${run.log.size_bytes} bytes` : "",
