@@ -8,12 +8,13 @@ import json
 from datetime import date
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Query, status
+from fastapi import APIRouter, Query, Request, status
 from fastapi.responses import Response
 from sqlalchemy.orm import Session
 
 from shared.config import WaveKind
 from shore.api.deps import OPERATOR, SessionDep, StationDep
+from shore.api.routes.twin import repreview
 from shore.api.schemas.runs import (
     EventOut,
     LogOut,
@@ -160,10 +161,12 @@ def abort(run_id: int, station: StationDep) -> RunOut:
 
 
 @router.post("/{run_id}/setpoints", response_model=RunOut, dependencies=OPERATOR)
-def setpoints(run_id: int, body: SetpointsIn, station: StationDep) -> RunOut:
+def setpoints(run_id: int, body: SetpointsIn, station: StationDep, request: Request) -> RunOut:
     """New speed and/or track offset: a new run's settings, or sent to the boat while the
-    run is open (also while running). 422 naming the field, the value and the limit."""
-    station.setpoints(run_id, body.speed_mps, body.track_offset_m)
+    run is open (also while running). 422 naming the field, the value and the limit. A run
+    previewed before is previewed again with them (docs/TWIN.md)."""
+    new = station.setpoints(run_id, body.speed_mps, body.track_offset_m)
+    repreview(request, station, run_id, new)
     return _read(station, run_id)
 
 

@@ -114,6 +114,18 @@ def _submit(
     return jobs.submit(run_id, profile, tank, run)
 
 
+def repreview(request: Request, station: Station, run_id: int, settings: RunConfig) -> None:
+    """A setpoint changed: preview the run again with ``settings`` when it has been previewed
+    before and the station has a twin (a run the tank cannot hold was refused already)."""
+    jobs: PreviewJobs | None = getattr(request.app.state, "preview_jobs", None)
+    if jobs is None or jobs.latest(run_id) is None:
+        return
+    profile, tank, _ = run_setup(station, run_id)
+    twin = twin_of(request)
+    if not twin.check(profile, tank, settings):
+        jobs.submit(run_id, profile, tank, settings)
+
+
 @router.post(
     "/api/runs/{run_id}/preview",
     response_model=PreviewJobOut,

@@ -64,6 +64,15 @@ def test_preview_predicts_the_run_as_set_up(twin_client: tuple[TestClient, int, 
     assert c.get(f"/api/runs/{run_id}/preview").json() == job
     assert c.get(f"/api/previews/{job['job_id']}").json() == job
     assert c.get("/api/previews/999").status_code == 404
+    # a setpoint changed: the run is previewed again with it
+    r = c.post(f"/api/runs/{run_id}/setpoints", json={"track_offset_m": 0.1}, headers=AUTH)
+    assert r.status_code == 200, r.text
+    again = c.get(f"/api/runs/{run_id}/preview").json()
+    assert again["job_id"] > job["job_id"] and again["settings"]["track_offset_m"] == 0.1
+    jobs = c.app.state.preview_jobs  # type: ignore[attr-defined]
+    assert jobs.get(again["job_id"]).done.wait(120.0)
+    moved = c.get(f"/api/previews/{again['job_id']}").json()["prediction"]
+    assert moved["track_offset_m"] == 0.1 and moved["allowance_met"]
 
 
 def test_a_run_the_tank_cannot_hold_is_refused_with_the_checks_reasons(
