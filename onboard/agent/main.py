@@ -3,7 +3,7 @@
     tankpilot-onboard --config /etc/tankpilot/boat.toml
     tankpilot-onboard --config sim-boat.toml --sim [--speedup N] [--truth-csv FILE]
                       [--initial-x M] [--initial-delta M] [--initial-psi DEG]
-                      [--initial-speed M_PER_S] [--seed N]
+                      [--initial-speed M_PER_S] [--seed N] [--scenario FILE]
                       [--radio PATH [--radio-loss P] [--radio-ber B]
                                     [--outage START:DURATION]...]
     common: [--run-for S] [--log-level debug|info|warning|error]
@@ -30,6 +30,7 @@ from onboard.agent.agent import Agent
 from onboard.agent.config import AgentConfig, AgentConfigError, load_agent_config
 from onboard.agent.sim_boat import InitialCondition, SimBoat
 from onboard.agent.sim_radio import RadioOptionError, RadioOptions, SimRadio, parse_outage
+from onboard.agent.sim_scenario import ScenarioOptionError, SimWorld, load_world
 from onboard.clock import Clock, MonotonicClock, ScaledClock
 from onboard.drivers import Devices, open_devices
 from onboard.link import LinkConfigError
@@ -37,6 +38,7 @@ from onboard.model_quantities import ModelQuantities
 from onboard.sim.model_quantities import model_quantities
 from shared.config import ConfigError
 from shared.link.transport import SerialTransport, Transport, TransportError, open_transport
+from shared.telemetry import RunState
 
 PROG = "tankpilot-onboard"
 EXIT_USAGE = 2
@@ -112,6 +114,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="with --sim: seed of the virtual sensors (default 1)",
     )
     p.add_argument(
+        "--scenario",
+        metavar="FILE",
+        help="with --sim: the world of a closed-loop scenario file (as tankpilot sim run "
+        "takes): its waves, start, seed, sonar gaps and sensor faults (timed from the run's "
+        "start); its model, tank and overrides must be the boat's own",
+    )
+    p.add_argument(
         "--radio",
         metavar="PATH",
         help="with --sim: talk to the shore through an emulated SiK radio whose shore end is "
@@ -165,11 +174,16 @@ def _check_options(args: argparse.Namespace) -> None:
         "--initial-psi": args.initial_psi != 0.0,
         "--initial-speed": args.initial_speed != 0.0,
         "--seed": args.seed != 1,
+        "--scenario": args.scenario is not None,
     }
     if not args.sim:
         given = [k for k, v in sim_only.items() if v]
         if given:
             raise StartError(f"{given[0]} only applies with --sim")
+    if args.scenario is not None:
+        own = [k for k, v in sim_only.items() if v and k.startswith(("--initial", "--seed"))]
+        if own:
+            raise StartError(f"{own[0]} and --scenario both set the start: give one of them")
     radio_only = {
         "--radio-loss": args.radio_loss is not None,
         "--radio-ber": args.radio_ber != 0.0,
@@ -261,6 +275,13 @@ def run(args: argparse.Namespace) -> int:
     initial = InitialCondition(
         args.initial_x, args.initial_delta, args.initial_psi, args.initial_speed
     )
+    world: SimWorld | None = None
+    if args.scenario is not None:
+        try:
+            world = load_world(Path(args.scenario), cfg)
+        except ScenarioOptionError as exc:
+            raise StartError(str(exc)) from None
+        initial = world.initial
     if args.sim:
         problems = initial.problems(cfg.tank, cfg.profile)
         if problems:
@@ -299,19 +320,24 @@ def run(args: argparse.Namespace) -> int:
                 devices_cfg,
                 clock,
                 initial=initial,
-                seed=args.seed,
+                waves=None if world is None else world.waves,
+                seed=args.seed if world is None else world.seed,
                 record_truth=args.truth_csv is not None,
             )
+            if world is not None:
+                boat.sensors.schedule(world.faults, world.gaps)
             boat.start()
             devices_cfg = boat.devices_config(devices_cfg)
             metadata["sim"] = {
                 "speedup": args.speedup,
-                "seed": args.seed,
+                "seed": boat.seed,
+                "scenario": None if world is None else world.metadata(),
                 "initial": {
                     "x_m": initial.x_m,
                     "delta_m": initial.delta_m,
                     "psi_deg": initial.psi_deg,
                     "speed_mps": initial.speed_mps,
+                    "roll_deg": initial.roll_deg,
                 },
                 "t0_s": boat.t0_s,
                 "truth_csv": args.truth_csv,
@@ -326,6 +352,9 @@ def run(args: argparse.Namespace) -> int:
         except LinkConfigError as exc:
             raise StartError(f"{cfg.path}: link: {exc}") from None
         transport = devices = None  # the agent owns them now
+        if boat is not None:
+            running = agent
+            boat.sensors.follow_run(lambda: running.pilot.status.state is RunState.RUNNING)
         signal.signal(signal.SIGTERM, stop)
         signal.signal(signal.SIGINT, stop)
         until = None if args.run_for is None else clock.now() + args.run_for

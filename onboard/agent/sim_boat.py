@@ -25,6 +25,7 @@ import logging
 import math
 import queue
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,6 +34,8 @@ from onboard.clock import Clock
 from onboard.samples import LrfSample, Sample, SonarSample
 from onboard.sim.emulators import DeviceBauds, DeviceBench
 from onboard.sim.errors import SimulationDiverged
+from onboard.sim.faults import active_faults, apply_faults
+from onboard.sim.scenario import Fault, FaultKind, SonarGap
 from onboard.sim.sensors.suite import SensorSuite
 from onboard.sim.ship import ShipSim
 from onboard.sim.state import TrueState
@@ -60,12 +63,14 @@ class InitialCondition:
         psi_deg: heading, + bow to starboard (deg).
         speed_mps: surge speed (m/s); above 0 the model starts moving straight ahead, its
             propeller at the equilibrium rate (it coasts down once the ESC is neutral).
+        roll_deg: roll angle, + starboard down (deg): a scenario's ``initial_roll_deg``.
     """
 
     x_m: float = 5.0
     delta_m: float = 0.0
     psi_deg: float = 0.0
     speed_mps: float = 0.0
+    roll_deg: float = 0.0
 
     def problems(self, tank: Tank, profile: ModelProfile) -> list[str]:
         """What is wrong with this start (each names the value and what is allowed)."""
@@ -98,7 +103,14 @@ class InitialCondition:
     def state(self) -> TrueState:
         """The initial true state at simulation time 0."""
         return TrueState(
-            0.0, self.x_m, self.delta_m, math.radians(self.psi_deg), self.speed_mps, 0.0, 0.0
+            0.0,
+            self.x_m,
+            self.delta_m,
+            math.radians(self.psi_deg),
+            self.speed_mps,
+            0.0,
+            0.0,
+            roll_rad=math.radians(self.roll_deg),
         )
 
 
@@ -110,6 +122,11 @@ class VirtualSensors(SensorSuite):
       to steer on, which the estimator rejects and coasts through.
     - :meth:`set_lrf_reading`: the LRF reads one fixed distance (its beam slipped off the
       model's target onto the tank's far end wall, say) while the radio keeps delivering.
+    - :meth:`schedule`: a scenario's ``[[faults]]`` and ``[[sonar_gaps]]``
+      (:mod:`onboard.sim.scenario`), timed from the run's start as the closed loop times
+      them: the first sample after :meth:`follow_run`'s test says the run is running. An IMU
+      loss also unplugs the IMU's port for its duration (``unplug_imu``), as a loose
+      connector does; a sonar or LRF loss is silence, a stuck sonar repeats its last range.
     """
 
     def __init__(self, profile: ModelProfile, tank: Tank, *, seed: int) -> None:
@@ -117,6 +134,59 @@ class VirtualSensors(SensorSuite):
         self._lock = threading.Lock()
         self._no_echo: set[Side] = set()
         self._lrf_reading: float | None = None
+        self._faults: tuple[Fault, ...] = ()
+        self._gaps: tuple[SonarGap, ...] = ()
+        self._running: Callable[[], bool] | None = None
+        self._run_t0_s: float | None = None
+        self._stuck: dict[Side, SonarSample | None] = {Side.PORT: None, Side.STARBOARD: None}
+        self._unplugged: set[int] = set()
+        self.unplug_imu: Callable[[float], None] | None = None
+        """Unplugs the IMU's port for the given time (s); set by :class:`SimBoat`."""
+
+    def schedule(self, faults: tuple[Fault, ...], gaps: tuple[SonarGap, ...]) -> None:
+        """Faults and sonar gaps from the run's start (each ``start_s`` after it)."""
+        with self._lock:
+            self._faults, self._gaps = faults, gaps
+
+    def follow_run(self, running: Callable[[], bool]) -> None:
+        """``running()`` says whether the run has started (the agent's pilot is RUNNING)."""
+        self._running = running
+
+    @property
+    def run_t0_s(self) -> float | None:
+        """Simulation time the run started at, as the fault schedule saw it (s)."""
+        return self._run_t0_s
+
+    def _scheduled(self, t_s: float, samples: list[Sample]) -> list[Sample]:
+        """``samples`` (read at simulation time ``t_s``) as the scheduled faults leave them."""
+        if self._run_t0_s is None:
+            if self._running is None or not self._running():
+                return samples
+            self._run_t0_s = t_s
+        t_run = t_s - self._run_t0_s
+        active = active_faults(self._faults, t_run)
+        for i, f in enumerate(self._faults):
+            if f in active and f.kind is FaultKind.IMU_LOSS and i not in self._unplugged:
+                self._unplugged.add(i)
+                if self.unplug_imu is not None:
+                    self.unplug_imu(f.start_s + f.duration_s - t_run)
+        sticking = any(f.kind is FaultKind.SONAR_STUCK for f in active)
+        gap = any(g.start_s <= t_run < g.start_s + g.duration_s for g in self._gaps)
+        top = {
+            Side.PORT: self.profile.sonars.port.max_range_m,
+            Side.STARBOARD: self.profile.sonars.starboard.max_range_m,
+        }
+        out: list[Sample] = []
+        for raw in samples:
+            if isinstance(raw, SonarSample) and not sticking:
+                self._stuck[raw.side] = raw  # the last reading before a sonar sticks
+            s = apply_faults(raw, active, self._stuck) if active else raw
+            if s is None:
+                continue
+            if gap and isinstance(s, SonarSample):
+                s = SonarSample(s.t_s, s.side, top[s.side], no_echo=True)
+            out.append(s)
+        return out
 
     def set_lrf_reading(self, distance_m: float | None) -> None:
         """Make every LRF reading ``distance_m`` (m), or ``None`` to read the target again."""
@@ -138,6 +208,9 @@ class VirtualSensors(SensorSuite):
         with self._lock:
             blind = set(self._no_echo)
             lrf = self._lrf_reading
+            scheduled = bool(self._faults or self._gaps)
+        if scheduled:
+            samples = self._scheduled(state.t_s, samples)
         if not blind and lrf is None:
             return samples
         sonars = self.profile.sonars
@@ -203,6 +276,7 @@ class SimBoat:
             maestro=devices.maestro.baud,
         )
         self.bench = DeviceBench(self.sensors, self._states, clock=clock, bauds=bauds, seed=seed)
+        self.sensors.unplug_imu = self.bench.imu.vanish_for
         self.truth: TruthRecorder | None = TruthRecorder() if record_truth else None
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="tankpilot-sim-boat", daemon=True)

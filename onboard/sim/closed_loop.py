@@ -32,9 +32,10 @@ from onboard.actuation import ActuatorCommand
 from onboard.control.rest import REST_WINDOW_S
 from onboard.estimate.verdicts import Verdict
 from onboard.pilot import Pilot, PilotStep
-from onboard.samples import ImuSample, LrfSample, Sample, SonarSample
+from onboard.samples import SonarSample
+from onboard.sim.faults import active_faults, apply_faults
 from onboard.sim.model_quantities import model_quantities
-from onboard.sim.scenario import Fault, FaultKind, Scenario, SideName, load_scenario
+from onboard.sim.scenario import Fault, FaultKind, Scenario, load_scenario
 from onboard.sim.sensors.suite import SensorSuite
 from onboard.sim.ship import ShipSim
 from onboard.sim.state import TrueState
@@ -168,32 +169,6 @@ def scenario_profile(
             f"|initial_delta_m| < {clearance:.3f}",
         )
     return resolved, tank
-
-
-_SIDE = {SideName.PORT: Side.PORT, SideName.STARBOARD: Side.STARBOARD}
-
-
-def _active(faults: tuple[Fault, ...], t_run_s: float) -> list[Fault]:
-    return [f for f in faults if f.start_s <= t_run_s < f.start_s + f.duration_s]
-
-
-def apply_faults(
-    s: Sample, active: list[Fault], stuck: dict[Side, SonarSample | None]
-) -> Sample | None:
-    """The sample as the faults let it through: None when its sensor is silent; a stuck
-    sonar's reading replaced by its last one before the fault (at the new time)."""
-    for f in active:
-        if f.kind is FaultKind.IMU_LOSS and isinstance(s, ImuSample):
-            return None
-        if f.kind is FaultKind.LRF_LOSS and isinstance(s, LrfSample):
-            return None
-        if isinstance(s, SonarSample) and f.side is not None and _SIDE[f.side] is s.side:
-            if f.kind is FaultKind.SONAR_LOSS:
-                return None
-            held = stuck.get(s.side)
-            if f.kind is FaultKind.SONAR_STUCK and held is not None:
-                return SonarSample(s.t_s, s.side, held.range_m, no_echo=held.no_echo)
-    return s
 
 
 def _rms(a: FloatArray) -> float:
@@ -396,7 +371,7 @@ class ClosedLoopRun:
         if self.done:
             return True
         sc = self.scenario
-        active = _active(sc.faults, self.fault_clock_s) if sc.faults else []
+        active = active_faults(sc.faults, self.fault_clock_s) if sc.faults else []
         self._sense(active)
         t = self.state.t_s
         if not any(f.kind is FaultKind.LINK_LOSS for f in active):

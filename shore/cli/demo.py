@@ -18,23 +18,24 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
-import re
 import shutil
 import signal
 import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from shared.config import ModelProfile, load_config, load_tank
-from shared.config.builtin import resolve_model_path
+from shared.config import ModelProfile, load_config, load_model, load_tank
 from shared.config.loader import loads_config
-from shared.config.shore import ShoreConfig, resolve_shore_paths
+from shared.config.shore import ShoreConfig, database_url, resolve_shore_paths
 from shared.protocol.signing import generate_key_file, load_key
 from shore.api.app import build_app
 from shore.api.security import new_token
+from shore.api.toml_text import dumps
+from shore.cli.demo_headless import add_headless_options, headless_only, run_headless
 from shore.cli.serve import StationServer, stop_on_sigterm
 from shore.cli.shore import add_server_options, setup_logging
 from shore.store import profiles, tanks
@@ -49,29 +50,16 @@ BOAT_START_TIMEOUT_S = 60.0
 #: How long the boat has to stop on SIGTERM before it is killed (s).
 BOAT_STOP_TIMEOUT_S = 10.0
 
-_ONBOARD = """
-[onboard]
-tank = "{tank}"
-log_dir = "boat-logs"
-loop_rate_hz = 50.0
-link = "udpin:127.0.0.1:14550"   # replaced by the emulated radio (--radio)
-{run_end}
-[onboard.devices.imu]
-path = "/dev/tankpilot/imu"      # the emulators' ports replace the device paths with --sim
-baud = 230400                    # $VNYMR at 100 Hz needs more than 115 200 baud
-
-[onboard.devices.sonar_port]
-path = "/dev/tankpilot/sonar-port"
-
-[onboard.devices.sonar_starboard]
-path = "/dev/tankpilot/sonar-starboard"
-
-[onboard.devices.lrf]
-path = "/dev/tankpilot/lrf"
-
-[onboard.devices.maestro]
-path = "/dev/tankpilot/maestro"
-"""
+#: The virtual boat's ``[onboard]`` section: the emulators' ports replace the device paths
+#: with ``--sim``, and the emulated radio (``--radio``) replaces the link transport.
+_DEVICES = {
+    # $VNYMR at 100 Hz needs more than 115 200 baud
+    "imu": {"path": "/dev/tankpilot/imu", "baud": 230400},
+    "sonar_port": {"path": "/dev/tankpilot/sonar-port"},
+    "sonar_starboard": {"path": "/dev/tankpilot/sonar-starboard"},
+    "lrf": {"path": "/dev/tankpilot/lrf"},
+    "maestro": {"path": "/dev/tankpilot/maestro"},
+}
 
 
 class DemoError(RuntimeError):
@@ -89,7 +77,6 @@ def register(sub: Any) -> None:
         "Ctrl-C ends everything it started.",
     )
     add_server_options(p)
-    p.set_defaults(port=8080)
     p.add_argument(
         "--data-dir",
         help="keep the boat's files and the station's store here (default: a temporary "
@@ -113,20 +100,30 @@ def register(sub: Any) -> None:
         metavar="M",
         help="tank x where the boat ends a run (default: just before its tank-end failsafe)",
     )
+    add_headless_options(p)
     p.set_defaults(handler=run)
 
 
 def boat_config(
-    folder: Path, run_end_x_m: float | None, baud: int | None = None
+    folder: Path,
+    run_end_x_m: float | None,
+    baud: int | None = None,
+    *,
+    profile: ModelProfile | None = None,
+    tank: str = TANK,
 ) -> tuple[Path, ModelProfile]:
-    """The virtual boat's file (the shipped trawler plus ``[onboard]``) and its key."""
-    text = resolve_model_path(MODEL).read_text(encoding="utf-8")
-    key_line = 'signing_key_file = "boat.key"' + (f"\nbaud = {baud}" if baud else "")
-    text, n = re.subn(r'(?m)^signing_key_file = ".*"$', key_line, text)
-    if n != 1:
-        raise DemoError(f"the shipped {MODEL} profile has no single link.signing_key_file")
-    run_end = f"run_end_x_m = {run_end_x_m}" if run_end_x_m is not None else ""
-    text += _ONBOARD.format(tank=TANK, run_end=run_end)
+    """The virtual boat's file — ``profile`` (the shipped trawler by default) with an
+    ``[onboard]`` section for ``tank`` — and its key beside it."""
+    data = (profile if profile is not None else load_model(MODEL)).model_dump(mode="python")
+    data["link"]["signing_key_file"] = "boat.key"
+    if baud:
+        data["link"]["baud"] = baud
+    onboard: dict[str, Any] = {"tank": tank, "log_dir": "boat-logs", "loop_rate_hz": 50.0}
+    onboard["link"] = "udpin:127.0.0.1:14550"  # replaced by the emulated radio (--radio)
+    if run_end_x_m is not None:
+        onboard["run_end_x_m"] = run_end_x_m
+    data["onboard"] = {**onboard, "devices": _DEVICES}
+    text = dumps(data, header="the virtual boat of tankpilot demo (written at its start)")
     path = folder / "boat.toml"
     path.write_text(text, encoding="utf-8")
     if not (folder / "boat.key").exists():
@@ -134,7 +131,7 @@ def boat_config(
     return path, loads_config(text, ModelProfile, source=str(path))
 
 
-def seed_store(url: str, profile: ModelProfile, key: bytes) -> None:
+def seed_store(url: str, profile: ModelProfile, key: bytes, tank: str = TANK) -> None:
     """The boat's model (with its key) and tank in the store, if they are not there yet."""
     store = open_store(url)
     try:
@@ -144,21 +141,35 @@ def seed_store(url: str, profile: ModelProfile, key: bytes) -> None:
                 profiles.create_model(s, profile, key, comment="the demo's virtual boat")
             elif profiles.current_key(model).key != key:
                 profiles.set_key(model, key)
-            if tanks.find_tank(s, TANK) is None:
-                tanks.create_tank(s, load_tank(TANK))
+            if tanks.find_tank(s, load_tank(tank).name) is None:
+                tanks.create_tank(s, load_tank(tank))
     finally:
         store.close()
 
 
 def start_boat(
-    folder: Path, config: Path, radio: Path, radio_loss: float | None
+    folder: Path,
+    config: Path,
+    radio: Path,
+    radio_loss: float | None,
+    *,
+    radio_ber: float | None = None,
+    outages: Sequence[str] = (),
+    scenario: Path | None = None,
 ) -> subprocess.Popen[bytes]:
     """``tankpilot-onboard --sim --radio`` as a process of its own session (so that a
-    Ctrl-C in the terminal reaches the demo, which stops it in order)."""
+    Ctrl-C in the terminal reaches the demo, which stops it in order), with the radio's
+    loss, bit errors and outages and the scenario's world passed on to it."""
     cmd = [sys.executable, "-m", "onboard.agent.main", "--config", str(config), "--sim"]
     cmd += ["--radio", str(radio)]
     if radio_loss is not None:
         cmd += ["--radio-loss", str(radio_loss)]
+    if radio_ber is not None:
+        cmd += ["--radio-ber", str(radio_ber)]
+    for outage in outages:
+        cmd += ["--outage", outage]
+    if scenario is not None:
+        cmd += ["--scenario", str(scenario)]
     log = (folder / "boat.log").open("ab")
     return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
 
@@ -191,10 +202,30 @@ def stop_boat(boat: subprocess.Popen[bytes]) -> None:
         boat.wait()
 
 
+def shore_config(
+    folder: Path, radio: Path, profile: ModelProfile, host: str, port: int, *, view: bool = True
+) -> ShoreConfig:
+    """The station's ``shore.toml`` in ``folder`` (its store in ``folder/shore``), on the
+    radio's serial end, signing with ``profile``'s key; read back as the station reads it."""
+    text = (
+        f'[link]\ntransport = "serial:{radio}"\nbaud = {profile.link.baud}\n'
+        f'model = "{profile.name}"\n'
+        f'[server]\nhost = "{host}"\nport = {port}\n'
+        f'[store]\ndata_dir = "{folder / "shore"}"\n'
+        f"[view]\nenabled = {'true' if view else 'false'}\n"
+    )
+    (folder / "shore.toml").write_text(text, encoding="utf-8")
+    return resolve_shore_paths(
+        load_config(folder / "shore.toml", ShoreConfig), folder / "shore.toml"
+    )
+
+
 def run(args: argparse.Namespace) -> int:
     from onboard.twin.sim_twin import SimTwin
     from shore.runs.ground import LINK_ERRORS, ground_station
 
+    if args.headless or headless_only(args):
+        return run_headless(args)
     setup_logging(args.log_level)
     stop_on_sigterm()  # a SIGTERM from here on stops the boat too, as Ctrl-C does
     keep = args.data_dir is not None
@@ -206,19 +237,8 @@ def run(args: argparse.Namespace) -> int:
         radio = folder / "radio"
         radio.unlink(missing_ok=True)
         boat = start_boat(folder, config, radio, args.radio_loss)
-        host = args.host or "127.0.0.1"
-        shore_toml = (
-            f'[link]\ntransport = "serial:{radio}"\nbaud = {profile.link.baud}\n'
-            f'model = "{profile.name}"\n'
-            f'[server]\nhost = "{host}"\nport = {args.port}\n'
-            f'[store]\ndata_dir = "{folder / "shore"}"\n'
-        )
-        (folder / "shore.toml").write_text(shore_toml, encoding="utf-8")
-        cfg = resolve_shore_paths(
-            load_config(folder / "shore.toml", ShoreConfig), folder / "shore.toml"
-        )
-        from shared.config.shore import database_url
-
+        port = 8080 if args.port is None else args.port
+        cfg = shore_config(folder, radio, profile, args.host or "127.0.0.1", port)
         seed_store(database_url(cfg), profile, load_key(folder / "boat.key"))
         wait_for_radio(boat, radio, folder)
         token = new_token()

@@ -411,12 +411,21 @@ class Station:
             f"{limit:g}); the live record is kept and the onboard log is fetched when the "
             "boat is heard again"
         )
+        self.close_run(active.run_id, text)
+
+    def close_run(self, run_id: int, reason: str) -> bool:
+        """End run ``run_id`` as aborted with ``reason`` in words — a fault the boat cannot
+        report (silent too long, its process gone) — its data kept: the live record, and the
+        onboard log fetched when the boat is heard again. False if the run had ended."""
         with self.store.session() as s:
-            run = store_runs.get_run(s, active.run_id)
-            store_runs.add_event(s, run, "fault", text)
-            self._end(s, run, text, completed=False)
-        log.warning("run %d %s", active.run_id, text)
+            run = store_runs.get_run(s, run_id)
+            if RunStatus(run.status).ended:
+                return False
+            store_runs.add_event(s, run, "fault", reason)
+            self._end(s, run, reason, completed=False)
+        log.warning("run %d %s", run_id, reason)
         self._publish_run()
+        return True
 
     def _recover_open_runs(self) -> None:
         """After a restart: the newest open run is followed again, any older one closed —

@@ -13,9 +13,9 @@ from onboard.sim.closed_loop import (
     SCENARIO_DIR,
     ClosedLoopRun,
     Series,
-    apply_faults,
     run_scenario,
 )
+from onboard.sim.faults import apply_faults
 from onboard.sim.scenario import Fault, FaultKind, SideName, load_scenario
 from shared.config import ConfigError
 from shared.sonar_geometry import Side
