@@ -76,3 +76,24 @@ def test_preview_before_arming_warns_and_compares_after(
     expect(page.locator("#comparison")).to_contain_text("Rudder not predicted")
     assert int(page.locator("#preview-plan").get_attribute("data-points") or "0") > 10
     screenshots(page, Path(output_path), "twin-compare")
+
+
+def test_the_live_page_previews_the_open_run_before_arming(
+    page: Page, twin_shore: Shore, output_path: str
+) -> None:
+    weak = TRAWLER_TOML.replace("max_rudder_deg = 25.0", "max_rudder_deg = 0.5", 1)
+    with twin_shore.api() as c:
+        assert c.post("/api/models", content=weak, headers=TOML).status_code == 201
+    page.goto(f"{twin_shore.url}/#/live")
+    page.fill("#token", TOKEN)
+    page.get_by_label("Speed", exact=True).fill("0.5")
+    page.get_by_label("Track offset").fill("0.05")
+    page.fill("input[name=start_x_m]", "10")
+    page.fill("input[name=end_x_m]", "20")
+    page.click("#create-run")
+    expect(page.locator("#run-status")).to_have_text("created")
+    page.click("#live-preview-button")
+    out = page.locator("#live-preview")
+    expect(out).to_contain_text("twin: rudder beyond its limit", timeout=90_000)
+    expect(page.locator("#plan")).not_to_have_attribute("data-predicted", "0")
+    screenshots(page, Path(output_path), "twin-live")

@@ -6,6 +6,7 @@ import { StripChart, legend } from "../chart.js";
 import { SENSORS, STOP_WORDS, RUN_STATES, SEVERITY, deg, froude, sensorState } from "../format.js";
 import { PlanView } from "../plan.js";
 import { ALLOWED, COMMAND_LABEL, session } from "../session.js";
+import { preview } from "../twin.js";
 import { banner, clearMessages, el, field, num, setMessage, showProblems, showRefusal } from "../ui.js";
 
 /** A value not refreshed for this long is shown as stale (s): the boat's slowest stream,
@@ -48,8 +49,23 @@ export function render(main) {
   for (const c of ["arm", "start", "disarm"]) {
     buttons[c] = el("button", { type: "button", class: c === "start" ? "primary" : "", onclick: () => session.command(c) }, COMMAND_LABEL[c]);
   }
+  // the twin: the open run flown first on the virtual tank; its warnings before arming
+  const previewOut = el("div", { id: "live-preview", class: "help" });
+  const previewBtn = el("button", { type: "button", id: "live-preview-button", onclick: runPreview }, "Preview on the twin");
+  async function runPreview() {
+    if (!session.run) return;
+    previewBtn.disabled = true;
+    try {
+      const p = await preview(session.run.id, null, (pct, st) => { previewOut.textContent = `twin: ${st}, ${num(pct, 0)} %`; });
+      plan.setPrediction(p.series.x_m, p.series.delta_m, p.band_m);
+      previewOut.replaceChildren(p.warnings.length
+        ? el("ul", { class: "warnings" }, ...p.warnings.map((w) => el("li", {}, `twin: ${w}`)))
+        : `twin: no warnings (track error ${num(p.max_track_error_m, 3)} m, ${p.allowance_rule}); dashed on the plan view`);
+    } catch (err) { previewOut.textContent = ""; showRefusal("Preview refused", err); }
+    finally { previewBtn.disabled = false; }
+  }
   const controls = el("div", { class: "controls", role: "group", "aria-label": "run commands" },
-    buttons.arm, buttons.start, buttons.disarm,
+    previewBtn, buttons.arm, buttons.start, buttons.disarm,
     el("span", { class: "help" }, "Abort: the red button at the top, or the Escape key"));
 
   // -- a new run -------------------------------------------------------------------------
@@ -91,7 +107,7 @@ export function render(main) {
     el("h1", {}, "Live run"),
     el("div", { class: "grid-live" },
       el("div", {}, status),
-      el("section", { class: "card", "aria-label": "run controls" }, el("h2", {}, "Setpoints"), setForm, el("h2", {}, "Run"), controls, newForm)),
+      el("section", { class: "card", "aria-label": "run controls" }, el("h2", {}, "Setpoints"), setForm, el("h2", {}, "Run"), controls, previewOut, newForm)),
     el("section", { class: "card", "aria-label": "plan view" }, el("h2", {}, "Plan view (±band about the track)"), planCanvas),
     chartBox,
     el("section", { class: "card", "aria-label": "3D view" }, el("h2", {}, "3D tank view"), viewBox));
@@ -195,6 +211,7 @@ export function render(main) {
 
   async function onRun(run) {
     for (const c of ["arm", "start", "disarm"]) buttons[c].disabled = !session.allows(c);
+    previewBtn.disabled = !run;
     const sendable = session.allows("setpoints");
     setForm.querySelector("button").disabled = !sendable;
     if (!run) {
@@ -220,6 +237,8 @@ export function render(main) {
         ctx.tank = t.tank;
       } catch { /* shown when the feed comes back */ }
       plan.clearTrack();
+      plan.setPrediction(null); // another run: its own preview, if asked for
+      previewOut.textContent = "";
       for (const c of Object.values(charts)) c.clearAll();
     }
     const waves = run.settings.waves && run.settings.waves.kind && run.settings.waves.kind !== "calm";
