@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from enum import StrEnum
 
-from pydantic import ConfigDict, Field, model_validator
+from pydantic import ConfigDict, Field, field_validator, model_validator
 
 from shared.config.base import ConfigModel
 
@@ -63,7 +63,17 @@ class RunConfig(ConfigModel):
     """Tank x at which the run ends and the model is brought to rest (m)."""
     waves: Waves = Waves()
     notes: str = Field(default="", max_length=10_000)
-    """Free text kept with the run in the archive."""
+    """Free text kept with the run in the archive (any character but NUL, which PostgreSQL,
+    the shared archive, cannot store)."""
+
+    @field_validator("notes")
+    @classmethod
+    def _storable(cls, v: str) -> str:
+        if "\x00" in v:
+            raise ValueError(
+                "holds a NUL character (\\x00), which the archive cannot store: remove it"
+            )
+        return v
 
     @model_validator(mode="after")
     def _order(self) -> RunConfig:

@@ -15,6 +15,7 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import Response
 
 from shore.api.deps import StationDep
+from shore.api.schemas.common import PathId
 from shore.export.archive import RunArchive
 from shore.export.csv_file import write_csv
 from shore.export.mat_file import write_mat
@@ -51,7 +52,7 @@ def _file(station: Any, run_id: int, fmt: str) -> Response:
 def _route(fmt: str) -> None:
     media = _FORMATS[fmt][1].split(";")[0]
 
-    async def download(run_id: int, station: StationDep) -> Response:
+    async def download(run_id: PathId, station: StationDep) -> Response:
         return await run_in_threadpool(_file, station, run_id, fmt)
 
     download.__doc__ = (
@@ -96,7 +97,7 @@ def _report(station: Any, run_id: int, fmt: ReportFormat) -> Response:
     responses={200: {"content": {"image/png": {}, "application/pdf": {}}}},
 )
 async def report(
-    run_id: int, station: StationDep, format: ReportFormat = ReportFormat.png
+    run_id: PathId, station: StationDep, format: ReportFormat = ReportFormat.png
 ) -> Response:
     """The run's figures (trajectory in the tank with the ±B/4 band, sonar ranges raw and
     used, ψ and δ, speed against setpoint, rudder, roll) on one page, PNG or PDF."""

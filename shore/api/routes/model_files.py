@@ -16,6 +16,7 @@ from shared.config.loader import parse_config
 from shore.api.deps import SessionDep
 from shore.api.problems import problem_json
 from shore.api.routes.bodies import openapi_body, toml_or_json
+from shore.api.schemas.common import PathId, QueryId
 from shore.api.schemas.models import ModelUpdate
 from shore.api.toml_text import dumps
 from shore.store import profiles
@@ -68,7 +69,7 @@ async def check_profile(request: Request) -> CheckOut:
     response_class=Response,
     responses={200: {"content": {"application/toml": {}}}},
 )
-def profile_toml(model_id: int, db: SessionDep, version: int | None = None) -> Response:
+def profile_toml(model_id: PathId, db: SessionDep, version: QueryId | None = None) -> Response:
     """A profile version (the newest by default) as a profile TOML file, as ``tankpilot
     check`` and ``POST /api/models`` read it."""
     model = profiles.get_model(db, model_id)

@@ -14,6 +14,7 @@ from shared.config import ConfigError, ConfigProblem, ModelProfile
 from shared.config.loader import parse_config
 from shore.api.deps import OPERATOR, SessionDep, StationDep
 from shore.api.routes.bodies import openapi_body, toml_or_json
+from shore.api.schemas.common import PathId, QueryId
 from shore.api.schemas.models import (
     ModelClone,
     ModelCreate,
@@ -119,12 +120,12 @@ def _create(station: Station, body: ModelCreate, source: str) -> ModelOut:
 
 
 @router.get("/{model_id}", response_model=ModelOut)
-def read_model(model_id: int, db: SessionDep) -> ModelOut:
+def read_model(model_id: PathId, db: SessionDep) -> ModelOut:
     return model_out(profiles.get_model(db, model_id))
 
 
 @router.get("/{model_id}/versions/{version}", response_model=VersionDetail)
-def read_version(model_id: int, version: int, db: SessionDep) -> VersionDetail:
+def read_version(model_id: PathId, version: PathId, db: SessionDep) -> VersionDetail:
     v = profiles.get_version(profiles.get_model(db, model_id), version)
     return VersionDetail(
         model_id=model_id,
@@ -141,7 +142,7 @@ def read_version(model_id: int, version: int, db: SessionDep) -> VersionDetail:
     dependencies=OPERATOR,
     openapi_extra=openapi_body(ModelUpdate, "a profile TOML file"),
 )
-async def update_model(model_id: int, request: Request, station: StationDep) -> ModelOut:
+async def update_model(model_id: PathId, request: Request, station: StationDep) -> ModelOut:
     """A new version of the model's profile (the old versions stay as they were)."""
     data, was_toml = await toml_or_json(request, "profile.toml")
     body = ModelUpdate(profile=data) if was_toml else _envelope(data, ModelUpdate)
@@ -162,21 +163,21 @@ def _update(station: Station, model_id: int, body: ModelUpdate, source: str) -> 
     response_model=ModelOut,
     dependencies=OPERATOR,
 )
-def clone_model(model_id: int, body: ModelClone, station: StationDep) -> ModelOut:
+def clone_model(model_id: PathId, body: ModelClone, station: StationDep) -> ModelOut:
     """A new model of another name from this one's newest version, with its own new key."""
     with station.store.session() as s:
         return model_out(profiles.clone_model(s, profiles.get_model(s, model_id), body.name))
 
 
 @router.delete("/{model_id}", status_code=status.HTTP_204_NO_CONTENT, dependencies=OPERATOR)
-def delete_model(model_id: int, station: StationDep) -> None:
+def delete_model(model_id: PathId, station: StationDep) -> None:
     """Delete a model no run has used (409 otherwise: the archive keeps what runs ran with)."""
     with station.store.session() as s:
         profiles.delete_model(s, profiles.get_model(s, model_id))
 
 
 @router.put("/{model_id}/signing-key", response_model=SigningKeyOut, dependencies=OPERATOR)
-def set_signing_key(model_id: int, body: SigningKeyIn, station: StationDep) -> SigningKeyOut:
+def set_signing_key(model_id: PathId, body: SigningKeyIn, station: StationDep) -> SigningKeyOut:
     """Replace the model's signing key (the boat's key file). Write-only: the answer is the
     fingerprint; older runs keep the key they ran with."""
     key = _key(body.key_hex)
@@ -188,7 +189,7 @@ def set_signing_key(model_id: int, body: SigningKeyIn, station: StationDep) -> S
 
 
 @router.post("/{model_id}/push", response_model=PushOut, dependencies=OPERATOR)
-def push_model(model_id: int, station: StationDep, version: int | None = None) -> PushOut:
+def push_model(model_id: PathId, station: StationDep, version: QueryId | None = None) -> PushOut:
     """Push a profile version (the newest by default) to the boat as parameters, read it
     back, and answer with the diff: refused values and why. 503 when the link is down."""
     return push_out(station.push_model(model_id, version))

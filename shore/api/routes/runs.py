@@ -15,6 +15,7 @@ from sqlalchemy.orm import Session
 from shared.config import WaveKind
 from shore.api.deps import OPERATOR, SessionDep, StationDep
 from shore.api.routes.twin import repreview
+from shore.api.schemas.common import MAX_ROW_ID, PathId, QueryId
 from shore.api.schemas.runs import (
     EventOut,
     LogOut,
@@ -84,7 +85,7 @@ def run_out(s: Session, run: RunRow) -> RunOut:
     )
 
 
-def _read(station: StationDep, run_id: int) -> RunOut:
+def _read(station: StationDep, run_id: PathId) -> RunOut:
     with station.store.session() as s:
         return run_out(s, store_runs.get_run(s, run_id))
 
@@ -102,14 +103,14 @@ def create_run(body: RunCreate, station: StationDep) -> RunOut:
 @router.get("", response_model=list[RunSummary])
 def list_runs(
     db: SessionDep,
-    model_id: int | None = None,
+    model_id: QueryId | None = None,
     day: Annotated[date | None, Query(description="runs created on this UTC day")] = None,
     speed_min_mps: float | None = None,
     speed_max_mps: float | None = None,
     waves: WaveKind | None = None,
     completed: bool | None = None,
     limit: Annotated[int, Query(ge=1, le=1000)] = 100,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: Annotated[int, Query(ge=0, le=MAX_ROW_ID)] = 0,
 ) -> list[RunSummary]:
     """Runs, newest first, filtered by model, day, speed range, waves and completion."""
     if model_id is not None:
@@ -128,12 +129,12 @@ def list_runs(
 
 
 @router.get("/{run_id}", response_model=RunOut)
-def read_run(run_id: int, db: SessionDep) -> RunOut:
+def read_run(run_id: PathId, db: SessionDep) -> RunOut:
     return run_out(db, store_runs.get_run(db, run_id))
 
 
 @router.post("/{run_id}/arm", response_model=RunOut, dependencies=OPERATOR)
-def arm(run_id: int, station: StationDep) -> RunOut:
+def arm(run_id: PathId, station: StationDep) -> RunOut:
     """Push the run's profile version (read back), send its setpoints, arm. 409 with the
     boat's reason when it refuses (the pre-arm failure in words); 503 when the link is down."""
     station.arm(run_id)
@@ -141,27 +142,27 @@ def arm(run_id: int, station: StationDep) -> RunOut:
 
 
 @router.post("/{run_id}/start", response_model=RunOut, dependencies=OPERATOR)
-def start(run_id: int, station: StationDep) -> RunOut:
+def start(run_id: PathId, station: StationDep) -> RunOut:
     station.start_run(run_id)
     return _read(station, run_id)
 
 
 @router.post("/{run_id}/disarm", response_model=RunOut, dependencies=OPERATOR)
-def disarm(run_id: int, station: StationDep) -> RunOut:
+def disarm(run_id: PathId, station: StationDep) -> RunOut:
     """A controlled stop while running; the run ends when the boat says it is disarmed."""
     station.disarm(run_id)
     return _read(station, run_id)
 
 
 @router.post("/{run_id}/abort", response_model=RunOut, dependencies=OPERATOR)
-def abort(run_id: int, station: StationDep) -> RunOut:
+def abort(run_id: PathId, station: StationDep) -> RunOut:
     """Outputs neutral now. A run never armed is closed as aborted."""
     station.abort(run_id)
     return _read(station, run_id)
 
 
 @router.post("/{run_id}/setpoints", response_model=RunOut, dependencies=OPERATOR)
-def setpoints(run_id: int, body: SetpointsIn, station: StationDep, request: Request) -> RunOut:
+def setpoints(run_id: PathId, body: SetpointsIn, station: StationDep, request: Request) -> RunOut:
     """New speed and/or track offset: a new run's settings, or sent to the boat while the
     run is open (also while running). 422 naming the field, the value and the limit. A run
     previewed before is previewed again with them (docs/TWIN.md)."""
@@ -171,7 +172,7 @@ def setpoints(run_id: int, body: SetpointsIn, station: StationDep, request: Requ
 
 
 @router.get("/{run_id}/notes", response_model=list[NoteOut])
-def list_notes(run_id: int, db: SessionDep) -> list[NoteOut]:
+def list_notes(run_id: PathId, db: SessionDep) -> list[NoteOut]:
     run = store_runs.get_run(db, run_id)
     return [NoteOut(id=n.id, utc=n.utc, text=n.text) for n in run.notes]
 
@@ -182,7 +183,7 @@ def list_notes(run_id: int, db: SessionDep) -> list[NoteOut]:
     response_model=NoteOut,
     dependencies=OPERATOR,
 )
-def add_note(run_id: int, body: NoteIn, station: StationDep) -> NoteOut:
+def add_note(run_id: PathId, body: NoteIn, station: StationDep) -> NoteOut:
     with station.store.session() as s:
         note = store_runs.add_note(s, store_runs.get_run(s, run_id), body.text)
         return NoteOut(id=note.id, utc=note.utc, text=note.text)
@@ -193,7 +194,7 @@ def add_note(run_id: int, body: NoteIn, station: StationDep) -> NoteOut:
     response_class=Response,
     responses={200: {"content": {"application/octet-stream": {}}}},
 )
-def log_bin(run_id: int, db: SessionDep) -> Response:
+def log_bin(run_id: PathId, db: SessionDep) -> Response:
     """The onboard run log, byte for byte as the boat wrote it (docs/RUNLOG.md)."""
     store_runs.get_run(db, run_id)
     row = logs.get_log(db, run_id)

@@ -11,6 +11,7 @@ from shared.config import Tank
 from shared.config.loader import parse_config
 from shore.api.deps import OPERATOR, SessionDep, StationDep
 from shore.api.routes.bodies import openapi_body, toml_or_json
+from shore.api.schemas.common import PathId
 from shore.api.schemas.tanks import TankOut
 from shore.runs.station import Station
 from shore.store import tanks
@@ -50,11 +51,11 @@ def _create(station: Station, tank: Tank) -> TankOut:
 
 
 @router.get("/{tank_id}", response_model=TankOut)
-def read_tank(tank_id: int, db: SessionDep) -> TankOut:
+def read_tank(tank_id: PathId, db: SessionDep) -> TankOut:
     return tank_out(tanks.get_tank(db, tank_id))
 
 
 @router.delete("/{tank_id}", status_code=status.HTTP_204_NO_CONTENT, dependencies=OPERATOR)
-def delete_tank(tank_id: int, station: StationDep) -> None:
+def delete_tank(tank_id: PathId, station: StationDep) -> None:
     with station.store.session() as s:
         tanks.delete_tank(s, tanks.get_tank(s, tank_id))

@@ -13,6 +13,7 @@ from fastapi.concurrency import run_in_threadpool
 from pydantic import BaseModel, Field
 
 from shore.api.deps import StationDep
+from shore.api.schemas.common import PathId
 from shore.export.timeline import timeline
 from shore.runs.archive import run_archive
 
@@ -50,7 +51,7 @@ def _trace(station: Any, run_id: int, points: int) -> TraceOut:
 
 @router.get("/{run_id}/trace", response_model=TraceOut)
 async def trace(
-    run_id: int, station: StationDep, points: Annotated[int, Query(ge=2, le=20_000)] = 2000
+    run_id: PathId, station: StationDep, points: Annotated[int, Query(ge=2, le=20_000)] = 2000
 ) -> TraceOut:
     """δ(x) and speed(x) of the run, at most ``points`` rows. 404 for a run never armed."""
     return await run_in_threadpool(_trace, station, run_id, points)

@@ -6,6 +6,8 @@ from typing import Any
 
 from pydantic import BaseModel, Field
 
+from shore.api.schemas.common import StoredText
+
 
 class ModelCreate(BaseModel):
     """A new model (``POST /api/models`` as JSON). A profile TOML file may be sent instead,
@@ -19,14 +21,14 @@ class ModelCreate(BaseModel):
         description="the boat's 32-byte signing key as 64 hex digits (its key file); a new "
         "one is made when absent. Write-only: never returned.",
     )
-    comment: str = Field(default="", max_length=2000)
+    comment: StoredText = Field(default="", max_length=2000)
 
 
 class ModelUpdate(BaseModel):
     """A new version of a model's profile (``PUT /api/models/{id}``)."""
 
     profile: dict[str, Any]
-    comment: str = Field(default="", max_length=2000)
+    comment: StoredText = Field(default="", max_length=2000)
 
 
 class ModelClone(BaseModel):

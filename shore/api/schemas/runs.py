@@ -6,11 +6,13 @@ from typing import Any
 
 from pydantic import BaseModel, Field
 
+from shore.api.schemas.common import BodyId, StoredText
+
 
 class RunCreate(BaseModel):
-    model_id: int
-    tank_id: int
-    version: int | None = Field(default=None, description="the model's newest when absent")
+    model_id: BodyId
+    tank_id: BodyId
+    version: BodyId | None = Field(default=None, description="the model's newest when absent")
     settings: dict[str, Any] = Field(
         description="the run settings (as a run TOML file): speed_mps, track_offset_m, "
         "start_x_m, end_x_m, waves, notes"
@@ -25,7 +27,7 @@ class SetpointsIn(BaseModel):
 
 
 class NoteIn(BaseModel):
-    text: str = Field(min_length=1, max_length=10_000)
+    text: StoredText = Field(min_length=1, max_length=10_000)
 
 
 class NoteOut(BaseModel):
