@@ -11,6 +11,7 @@ from shared import telemetry as tm
 from shared.sonar_geometry import Side
 from shore.live.hub import LiveHub
 from shore.live.keys import TEXTS_KEPT, TextLog, as_json, key_of
+from tests.own_loop import run_in_own_loop
 
 
 def test_snapshot_keeps_the_newest_per_key() -> None:
@@ -59,7 +60,7 @@ def test_a_slow_client_gets_the_newest_values_and_never_holds_the_fast_one() -> 
         await asyncio.wait_for(asyncio.gather(*tasks), timeout=30)
         return fast_seen, slow_msgs, hub.clients
 
-    fast_seen, slow_msgs, clients = asyncio.run(scenario())
+    fast_seen, slow_msgs, clients = run_in_own_loop(scenario())
     assert fast_seen == list(range(200))  # every value, in order: nothing held it up
     # the slow client: the message it was stuck on, then one with the newest of each key
     assert len(slow_msgs) <= 3
@@ -98,7 +99,7 @@ def test_publishing_from_threads_wakes_the_clients() -> None:
         await asyncio.wait_for(task, timeout=30)
         return got
 
-    assert asyncio.run(scenario()) == {"t0": 999, "t1": 999, "t2": 999, "t3": 999}
+    assert run_in_own_loop(scenario()) == {"t0": 999, "t1": 999, "t2": 999, "t3": 999}
 
 
 def test_a_new_client_first_gets_every_key() -> None:
@@ -111,7 +112,7 @@ def test_a_new_client_first_gets_every_key() -> None:
             return json.loads(text)  # type: ignore[no-any-return]
         raise AssertionError
 
-    msg = asyncio.run(first_message())
+    msg = run_in_own_loop(first_message())
     assert msg["values"] == {"a": 1, "b": 2} and msg["seq"] == 2
 
 

@@ -21,6 +21,7 @@ from shared.telemetry import Attitude, SonarRange, SonarVerdict, TankPosition
 from shore.view.proxy import client_build_dir, mount_view, subprotocol
 from shore.view.scene import TankView
 from shore.view.wire import camera_report, messages, share_request
+from tests.own_loop import run_in_own_loop
 from tests.shore.view.conftest import Served, wait_for
 
 STATIC_NODES = {
@@ -74,7 +75,7 @@ async def _first_frames(
 
 
 def test_a_websocket_client_gets_the_scene_through_the_proxy(served: Served) -> None:
-    proto, msgs = asyncio.run(_first_frames(served.ws, [subprotocol()]))
+    proto, msgs = run_in_own_loop(_first_frames(served.ws, [subprotocol()]))
     assert proto == subprotocol() == f"viser-v{viser.__version__}"
     names = {m.get("name") for m in msgs}
     assert names >= STATIC_NODES
@@ -98,7 +99,7 @@ def test_only_camera_reports_reach_viser(served: Served) -> None:
                 "viser to see the client",
             )
 
-    asyncio.run(go())
+    run_in_own_loop(go())
     assert served.stats.frames_to_viser == 1
     assert served.stats.dropped == {"ShareUrlRequest": 1, "GuiUpdateMessage": 1, "<not msgpack>": 1}
 
@@ -110,7 +111,7 @@ def test_a_client_of_another_version_is_refused_by_viser(served: Served) -> None
                 await asyncio.wait_for(ws.recv(), 20)
             return ws.close_code, ws.close_reason
 
-    code, reason = asyncio.run(go())
+    code, reason = run_in_own_loop(go())
     assert code == 1002 and reason is not None and "Version mismatch" in reason
 
 
@@ -121,7 +122,7 @@ def test_a_client_without_the_subprotocol_is_told_what_to_offer(served: Served) 
                 await asyncio.wait_for(ws.recv(), 20)
             return ws.close_code, ws.close_reason
 
-    code, reason = asyncio.run(go())
+    code, reason = run_in_own_loop(go())
     assert code == 1002 and reason == f"offer the subprotocol {subprotocol()}"
 
 
@@ -149,7 +150,7 @@ def test_live_values_move_the_hull_and_colour_the_sonar_hits(served: Served) -> 
                 got += messages(await asyncio.wait_for(ws.recv(), 20))  # type: ignore[arg-type]
             return got
 
-    msgs = asyncio.run(go())
+    msgs = run_in_own_loop(go())
     pos = [m for m in _updates(msgs, "/hull") if m["type"] == "SetPositionMessage"]
     assert pos and tuple(pos[-1]["position"]) == pytest.approx((12.5, 0.2, 0.0))
     colours = {
@@ -170,7 +171,8 @@ def test_the_view_binds_localhost_and_reports_the_port_it_got() -> None:
         with TankView(load_tank("etsin-upm"), load_model("trawler"), port=taken) as view:
             assert view.host() == "127.0.0.1"
             assert view.port() != taken and view.port() > 0  # viser moved on to a free port
-            _, msgs = asyncio.run(_first_frames(f"ws://127.0.0.1:{view.port()}", [subprotocol()]))
+            url = f"ws://127.0.0.1:{view.port()}"
+            _, msgs = run_in_own_loop(_first_frames(url, [subprotocol()]))
             assert "/tank/wall_port" in {m.get("name") for m in msgs}
     finally:
         busy.close()
@@ -214,7 +216,7 @@ def test_the_track_grows_in_chunks_and_a_new_run_clears_it(served: Served) -> No
                 removed, "RemoveSceneNodeMessage"
             )
 
-    sent, removed = asyncio.run(go())
+    sent, removed = run_in_own_loop(go())
     stats = view.stats()
     assert stats.trajectory_points == 0 and stats.trajectory_chunks == 0  # cleared
     assert len(sent) == expected and removed == sent
