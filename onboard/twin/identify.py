@@ -34,9 +34,9 @@ BoolArray = npt.NDArray[np.bool_]
 #: A steady stretch: speed within this share of its mean (assumption: 10 %, since K ∝ U
 #: and T ∝ 1/U, a 10 % spread of speed is a 10 % spread of K and T).
 STEADY_SPEED_SHARE = 0.10
-#: Least RMS rudder activity about its mean a fit accepts (deg): twice the 0.5° peak to
-#: peak onboard/sim/nomoto.py refuses outright, so the response stands above the noise of
-#: the yaw-rate estimate (assumption, checked by the identification tests).
+#: Least RMS rudder activity about its mean a fit accepts (deg): a run with an offset change
+#: moves it by more, course keeping on a straight track by less (assumption, from the
+#: trawler's simulated runs; the identification tests use it).
 MIN_EXCITATION_DEG = 0.5
 #: Least duration of the fitted stretch, in Nomoto time constants of the profile
 #: (assumption: five, for the response to settle several times).

@@ -2,9 +2,9 @@
 ``heading``, ``speed``, ``control`` and ``run_state`` records, through the real writer with
 the agent's registry and its header metadata (model profile, tank, run settings).
 
-For the twin's tests and benchmark, which learn from simulated runs as the station learns
-from real ones: the log holds the pilot's own estimates and commands, as a boat's does, not
-the simulator's true state.
+For the twin's tests, which learn from simulated runs as the station learns from real ones:
+the log holds the pilot's own estimates of ψ, δ, r and u and its commands, as a boat's does;
+x is the simulator's true x (the closed loop keeps no record of the estimate's).
 """
 
 from __future__ import annotations

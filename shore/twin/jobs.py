@@ -15,7 +15,7 @@ import itertools
 import threading
 import time
 from collections import OrderedDict
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
@@ -96,8 +96,7 @@ class PreviewJobs:
             job = PreviewJob(next(self._ids), run_id, run)
             self._jobs[job.id] = job
             self._forget_old()
-        future: Future[None] = self._pool.submit(self._work, job, profile, tank)
-        del future  # the job carries the outcome
+        self._pool.submit(self._work, job, profile, tank)  # the job carries the outcome
         self._publish(job)
         return job
 
