@@ -55,6 +55,7 @@ from shared.config.run import RunConfig
 from shared.config.shore import database_url
 from shared.protocol.signing import load_key
 from shared.runlog import read_run_log
+from shared.runlog.errors import FormatError
 from shared.runlog.reader import RunLog
 from shared.telemetry import RunState, StopReason
 
@@ -398,9 +399,14 @@ def summary(d: Drive, plan: Plan, boat_logs: Path) -> dict[str, Any]:
         files = sorted(boat_logs.glob("run-*.tplog"))
         if d.run_id is None or not files:
             return out
-        log = read_run_log(files[-1].read_bytes())
-        out.update(_log_measures(log), log_source=str(files[-1]))
+        try:
+            log = read_run_log(files[-1].read_bytes())
+            out.update(_log_measures(log), log_source=str(files[-1]))
+        except (FormatError, KeyError, IndexError) as exc:  # a boat killed mid-write
+            out["log_problem"] = f"{files[-1]}: {exc}"
+            return out
         out["samples_onboard"] = sum(log.count(name) for name in log.names())
+        out["log_intact"] = log.loss.intact
         return out
     log = read_run_log(d.c.get(f"/api/runs/{d.run_id}/log.bin").content)
     out.update(_log_measures(log), log_source="the archive")
