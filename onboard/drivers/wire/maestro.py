@@ -100,6 +100,10 @@ class CommandParser:
             elif op == GET_POSITION:
                 if len(buf) - i < 2:
                     break
+                if buf[i + 1] > 23:  # a command byte (≥ 0x80) or no channel: resync on it
+                    self.bad_bytes += 1
+                    i += 1
+                    continue
                 out.append(MaestroCommand(op, buf[i + 1]))
                 i += 2
             elif op == GET_ERRORS:
