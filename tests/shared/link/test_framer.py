@@ -4,6 +4,8 @@ bytes, on a byte stream and per datagram; a fuzz of random bytes between genuine
 from __future__ import annotations
 
 import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
 
 from shared.link.framer import Framer, Unknown
 from shared.link.receiver import FrameReceiver
@@ -108,3 +110,28 @@ def test_fuzz_random_bytes_between_genuine_frames_lose_under_one_percent() -> No
             for k in range(0, len(stream), 57):  # arbitrary read sizes
                 ok += sum(j.verdict is Verdict.OK for j in rx.feed(bytes(stream[k : k + 57])))
         assert ok >= 0.99 * len(frames), (datagram, ok)
+
+
+@given(st.binary(max_size=600), st.integers(1, 64))
+def test_any_bytes_in_any_reads_never_raise_and_never_pile_up(data: bytes, split: int) -> None:
+    """Property: whatever arrives, the framer answers with frames (decoded or unknown) and
+    keeps at most one frame's worth of bytes waiting (a MAVLink 2 frame is at most 280)."""
+    fr = Framer()
+    for k in range(0, len(data), split):
+        for m in fr.feed(data[k : k + split]):
+            assert isinstance(m, Unknown) or hasattr(m, "get_type")
+        assert fr.pending <= 280
+    for m in Framer().feed_datagram(data):
+        assert isinstance(m, Unknown) or hasattr(m, "get_type")
+
+
+@given(st.binary(max_size=120), st.integers(0, 2), st.booleans())
+def test_a_genuine_frame_after_any_garbage_is_found(
+    garbage: bytes, which: int, datagram: bool
+) -> None:
+    """Property: garbage before a genuine frame, in one datagram or on a byte stream read
+    in one piece, never hides the frame."""
+    frame = _frames(3)[which]
+    rx = FrameReceiver(KEY, NOW)
+    got = rx.feed(garbage + frame, datagram=datagram)
+    assert any(j.verdict is Verdict.OK for j in got), (garbage, [j.verdict for j in got])
