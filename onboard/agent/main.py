@@ -5,7 +5,8 @@
                       [--initial-x M] [--initial-delta M] [--initial-psi DEG]
                       [--initial-speed M_PER_S] [--seed N] [--scenario FILE]
                       [--radio PATH [--radio-loss P] [--radio-ber B]
-                                    [--outage START:DURATION]...]
+                                    [--outage START:DURATION]...
+                                    [--run-outage START:DURATION]...]
     common: [--run-for S] [--log-level debug|info|warning|error]
 
 Every bad input at start — the configuration file, the tank, the key file, the link
@@ -150,6 +151,14 @@ def build_parser() -> argparse.ArgumentParser:
         "boat's clock after it started (repeatable)",
     )
     p.add_argument(
+        "--run-outage",
+        action="append",
+        default=[],
+        metavar="START:DURATION",
+        help="with --radio: the radio hears nothing from START for DURATION seconds after "
+        "the run's start (repeatable)",
+    )
+    p.add_argument(
         "--run-for",
         type=float,
         default=None,
@@ -188,6 +197,7 @@ def _check_options(args: argparse.Namespace) -> None:
         "--radio-loss": args.radio_loss is not None,
         "--radio-ber": args.radio_ber != 0.0,
         "--outage": bool(args.outage),
+        "--run-outage": bool(args.run_outage),
     }
     if args.radio is not None and not args.sim:
         raise StartError("--radio only applies with --sim (a real boat has a real radio)")
@@ -231,9 +241,14 @@ def _radio_options(args: argparse.Namespace) -> RadioOptions | None:
         return None
     try:
         outages = tuple(parse_outage(o) for o in args.outage)
+        run_outages = tuple(
+            parse_outage(o, "--run-outage", "the run starts") for o in args.run_outage
+        )
     except RadioOptionError as exc:
         raise StartError(str(exc)) from None
-    return RadioOptions(Path(args.radio).absolute(), args.radio_loss, args.radio_ber, outages)
+    return RadioOptions(
+        Path(args.radio).absolute(), args.radio_loss, args.radio_ber, outages, run_outages
+    )
 
 
 def _check_radio(options: RadioOptions | None, cfg: AgentConfig) -> None:
@@ -355,6 +370,8 @@ def run(args: argparse.Namespace) -> int:
         if boat is not None:
             running = agent
             boat.sensors.follow_run(lambda: running.pilot.status.state is RunState.RUNNING)
+            if radio is not None and radio.options.run_outages:
+                boat.sensors.at_run_start(radio.run_started)
         signal.signal(signal.SIGTERM, stop)
         signal.signal(signal.SIGINT, stop)
         until = None if args.run_for is None else clock.now() + args.run_for

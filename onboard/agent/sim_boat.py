@@ -140,6 +140,7 @@ class VirtualSensors(SensorSuite):
         self._run_t0_s: float | None = None
         self._stuck: dict[Side, SonarSample | None] = {Side.PORT: None, Side.STARBOARD: None}
         self._unplugged: set[int] = set()
+        self._at_run_start: list[Callable[[], None]] = []
         self.unplug_imu: Callable[[float], None] | None = None
         """Unplugs the IMU's port for the given time (s); set by :class:`SimBoat`."""
 
@@ -152,6 +153,11 @@ class VirtualSensors(SensorSuite):
         """``running()`` says whether the run has started (the agent's pilot is RUNNING)."""
         self._running = running
 
+    def at_run_start(self, callback: Callable[[], None]) -> None:
+        """Call ``callback()`` once, when the run starts (as the fault schedule sees it)."""
+        with self._lock:
+            self._at_run_start.append(callback)
+
     @property
     def run_t0_s(self) -> float | None:
         """Simulation time the run started at, as the fault schedule saw it (s)."""
@@ -163,6 +169,8 @@ class VirtualSensors(SensorSuite):
             if self._running is None or not self._running():
                 return samples
             self._run_t0_s = t_s
+            for callback in self._at_run_start:
+                callback()
         t_run = t_s - self._run_t0_s
         active = active_faults(self._faults, t_run)
         for i, f in enumerate(self._faults):
@@ -208,7 +216,7 @@ class VirtualSensors(SensorSuite):
         with self._lock:
             blind = set(self._no_echo)
             lrf = self._lrf_reading
-            scheduled = bool(self._faults or self._gaps)
+            scheduled = bool(self._faults or self._gaps or self._at_run_start)
         if scheduled:
             samples = self._scheduled(state.t_s, samples)
         if not blind and lrf is None:

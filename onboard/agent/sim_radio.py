@@ -8,7 +8,9 @@ removes when the boat stops) — for the shore station to open as it would open 
 ``serial:PATH``. The radio's link quality comes from the command line: ``--radio-loss``
 (share of frames lost on the air, each direction), ``--radio-ber`` (bit error rate) and
 ``--outage START:DURATION`` (every frame lost, both directions, from START for DURATION
-seconds of the boat's clock after the boat started; repeatable).
+seconds of the boat's clock after the boat started; repeatable) and ``--run-outage
+START:DURATION`` (the same, START counted from the run's start: scheduled when the pilot
+first says RUNNING, :meth:`SimRadio.run_started`).
 """
 
 from __future__ import annotations
@@ -29,24 +31,27 @@ class RadioOptionError(ValueError):
     """A radio option that cannot be used; ``str()`` names it, its value and what is allowed."""
 
 
-def parse_outage(text: str) -> tuple[float, float]:
-    """``START:DURATION`` (seconds) as (start, duration).
+def parse_outage(
+    text: str, option: str = "--outage", since: str = "the boat starts"
+) -> tuple[float, float]:
+    """``START:DURATION`` (seconds) as (start, duration); ``option`` and what START counts
+    from (``since``) name it in messages.
 
     Raises:
         RadioOptionError: not two numbers, a start below 0, a duration not above 0.
     """
-    allowed = "allowed: START:DURATION in seconds after the boat starts, e.g. 30:5"
+    allowed = f"allowed: START:DURATION in seconds after {since}, e.g. 30:5"
     start_text, sep, duration_text = text.partition(":")
     try:
         if not sep:
             raise ValueError
         start, duration = float(start_text), float(duration_text)
     except ValueError:
-        raise RadioOptionError(f"--outage {text!r} is not START:DURATION ({allowed})") from None
+        raise RadioOptionError(f"{option} {text!r} is not START:DURATION ({allowed})") from None
     if not (math.isfinite(start) and 0.0 <= start <= 1.0e6):
-        raise RadioOptionError(f"--outage {text!r}: start {start} s ({allowed}, start ≥ 0)")
+        raise RadioOptionError(f"{option} {text!r}: start {start} s ({allowed}, start ≥ 0)")
     if not (math.isfinite(duration) and 0.0 < duration <= 1.0e6):
-        raise RadioOptionError(f"--outage {text!r}: duration {duration} s ({allowed}, > 0)")
+        raise RadioOptionError(f"{option} {text!r}: duration {duration} s ({allowed}, > 0)")
     return start, duration
 
 
@@ -60,12 +65,14 @@ class RadioOptions:
             default of a gentle link, 1 %).
         bit_error_rate: probability that a bit arrives flipped.
         outages: (start, duration) in seconds of the boat's clock after it started.
+        run_outages: (start, duration) in seconds after the run's start.
     """
 
     shore_link: Path
     frame_loss: float | None = None
     bit_error_rate: float = 0.0
     outages: tuple[tuple[float, float], ...] = ()
+    run_outages: tuple[tuple[float, float], ...] = ()
 
     def config(self, baud: int) -> RadioConfig:
         """The emulated link at the boat's serial rate.
@@ -119,6 +126,9 @@ class SimRadio:
         self.config = config
         self.radio = EmulatedRadio(config, clock=clock, seed=seed)
         self.shore_link = link
+        self._clock = clock
+        self._t0_s = math.nan
+        self._run_scheduled = False
         tmp = link.with_name(f".{link.name}.{os.getpid()}.tmp")
         try:
             with contextlib.suppress(FileNotFoundError):
@@ -136,7 +146,17 @@ class SimRadio:
 
     def start(self) -> None:
         """Start relaying; outage times count from now."""
+        self._t0_s = self._clock.now()
         self.radio.start()
+
+    def run_started(self) -> None:
+        """The run has started: its ``run_outages`` are scheduled from now (once)."""
+        if self._run_scheduled:
+            return
+        self._run_scheduled = True
+        since = self._clock.now() - self._t0_s
+        for start, duration in self.options.run_outages:
+            self.radio.add_outage(since + start, duration)
 
     def stats(self) -> RadioStats:
         return self.radio.stats()
@@ -161,6 +181,7 @@ class SimRadio:
             "frame_loss": up.frame_loss,
             "bit_error_rate": up.bit_error_rate,
             "outages": [[s, d] for s, d in self.options.outages],
+            "run_outages": [[s, d] for s, d in self.options.run_outages],
         }
 
 

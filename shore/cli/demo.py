@@ -159,7 +159,8 @@ def start_boat(
 ) -> subprocess.Popen[bytes]:
     """``tankpilot-onboard --sim --radio`` as a process of its own session (so that a
     Ctrl-C in the terminal reaches the demo, which stops it in order), with the radio's
-    loss, bit errors and outages and the scenario's world passed on to it."""
+    loss, bit errors and outages (``START:DURATION`` from the run's start: the boat's
+    ``--run-outage``) and the scenario's world passed on to it."""
     cmd = [sys.executable, "-m", "onboard.agent.main", "--config", str(config), "--sim"]
     cmd += ["--radio", str(radio)]
     if radio_loss is not None:
@@ -167,7 +168,7 @@ def start_boat(
     if radio_ber is not None:
         cmd += ["--radio-ber", str(radio_ber)]
     for outage in outages:
-        cmd += ["--outage", outage]
+        cmd += ["--run-outage", outage]
     if scenario is not None:
         cmd += ["--scenario", str(scenario)]
     log = (folder / "boat.log").open("ab")

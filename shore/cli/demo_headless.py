@@ -5,8 +5,9 @@
         [--baud B] [--data-dir DIR] --json
 
 The stack is ``tankpilot demo``'s (:mod:`shore.cli.demo`): the virtual boat as its own
-process behind the emulated SiK radio — the radio's loss, bit errors and outages and the
-scenario's world passed on to it (``tankpilot-onboard --sim --radio``) — and the station on
+process behind the emulated SiK radio — the radio's loss, bit errors and outages (from the
+run's start: the boat's ``--run-outage``) and the scenario's world passed on to it
+(``tankpilot-onboard --sim --radio``) — and the station on
 the radio's serial end, served on 127.0.0.1 at a free port. This module drives one run
 through the station's own HTTP API with the operator token, as the dashboard does: create,
 arm (the profile pushed and read back), start, the track setpoint sent again once a second
@@ -97,8 +98,8 @@ def add_headless_options(p: argparse.ArgumentParser) -> None:
         "model from its start", type=float, metavar="N")  # fmt: skip
     opt("--radio-ber", "the radio's bit error rate (0 to 0.5; default 0)", type=float,
         metavar="B")  # fmt: skip
-    opt("--outage", "the radio hears nothing from START for DURATION seconds after the boat "
-        "started (repeatable)", action="append", default=[], metavar="START:DURATION")  # fmt: skip
+    opt("--outage", "the radio hears nothing from START for DURATION seconds after the run's "
+        "start (repeatable)", action="append", default=[], metavar="START:DURATION")  # fmt: skip
     opt("--model", "a shipped model (trawler, kvlcc2) or a profile file (default: trawler)",
         metavar="M")  # fmt: skip
     opt("--scenario", "a scenario file as tankpilot sim run takes: its model, tank, "
@@ -163,7 +164,7 @@ def plan_of(args: argparse.Namespace) -> Plan:
     _number("--track", args.track, -10.0, 10.0, "−10 to 10 m, and what the tank allows")
     try:
         for o in args.outage:
-            parse_outage(o)
+            parse_outage(o, "--outage", "the run starts")
         RadioOptions(Path("radio"), args.radio_loss, args.radio_ber or 0.0).config(
             args.baud or 57_600
         )

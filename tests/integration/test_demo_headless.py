@@ -108,22 +108,21 @@ def test_ten_percent_loss_and_bit_errors_lose_no_sample(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_an_outage_longer_than_the_link_loss_timeout_stops_the_boat(tmp_path: Path) -> None:
-    # the outage counts from the boat's start: the run is under way by then (≈ 15 s on a
-    # loaded machine), and goes on well past it
-    out, _ = headless(tmp_path, "--run-seconds", "40", "--outage", "28:8", "--skip-log")
+    # 5 s into the run, for 8 s (the link-loss timeout is 3 s)
+    out, _ = headless(tmp_path, "--run-seconds", "20", "--outage", "5:8", "--skip-log")
     assert (out["status"], out["stop_reason"]) == ("aborted", "LINK_LOSS"), out
     assert "link" in out["end_reason"], out
     assert [f["reason"] for f in out["failsafes"]] == ["LINK_LOSS"], out
     log = boat_log(tmp_path)
+    timeout = MODEL.failsafe.link_loss_s
     rs = cols(log, "run_state")
     trip = float(rs["t_s"][np.flatnonzero(rs["reason"] == int(StopReason.LINK_LOSS))[0]])
-    assert trip > run_start_s(log), "the outage came before the run started: start it later"
+    assert trip > run_start_s(log) + 5.0 + timeout - 0.5, (trip, run_start_s(log))
     beats = cols(log, "gcs_heartbeat")["t_s"]
     last = float(beats[beats < trip][-1])
     lt = cols(log, "loop_timing")
     k = int(np.flatnonzero(lt["t_s"] >= trip)[0])
     period = 1.0 / 50.0
-    timeout = MODEL.failsafe.link_loss_s
     bound = reaction_bound_s(
         timeout, period, Reaction(int(StopReason.LINK_LOSS), trip, trip, float(lt["late_s"][k]),
                                   float(lt["period_s"][k]))
