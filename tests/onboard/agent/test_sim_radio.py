@@ -32,6 +32,8 @@ KEY = bytes(range(32))
         (["--radio", "{tmp}/r", "--outage", "a:b"], "--outage 'a:b' is not START:DURATION"),
         (["--radio", "{tmp}/r", "--outage=-1:3"], "start -1.0 s"),
         (["--radio", "{tmp}/r", "--outage", "3:0"], "duration 0.0 s"),
+        (["--run-outage", "3:2"], "--run-outage only applies with --radio PATH"),
+        (["--radio", "{tmp}/r", "--run-outage", "3:0"], "--run-outage '3:0': duration 0.0 s"),
         (["--radio", "{tmp}/no/such/dir/r"], "the folder"),
     ],
 )
@@ -58,6 +60,26 @@ def test_outages_parse() -> None:
     assert parse_outage("0:0.5") == (0.0, 0.5)
     with pytest.raises(RadioOptionError):
         parse_outage("30")
+
+
+def test_run_outages_are_scheduled_from_the_run_start_once(tmp_path: Path) -> None:
+    clock = MonotonicClock()
+    options = RadioOptions(tmp_path / "r", frame_loss=0.0, run_outages=((2.0, 3.0),))
+    radio = SimRadio(options, 57_600, clock, seed=1)
+    try:
+        radio.start()
+        assert radio.radio._up.outages == []  # nothing before the run starts
+        before = clock.now()
+        radio.run_started()
+        radio.run_started()  # the run's start is taken once
+        after = clock.now()
+        spans = radio.radio._up.outages
+        assert len(spans) == 1 and radio.radio._down.outages == spans
+        start, end = spans[0]
+        assert before + 2.0 <= start <= after + 2.0 + 0.05, (before, start, after)
+        assert end - start == pytest.approx(3.0)
+    finally:
+        radio.stop()
 
 
 def test_the_shore_end_is_a_serial_port_at_the_stable_path(tmp_path: Path) -> None:
