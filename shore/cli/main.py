@@ -15,8 +15,9 @@ from collections.abc import Sequence
 from onboard.sim.errors import SimulationDiverged
 from shared.config import ConfigError
 from shared.protocol.signing import KeyFileError, PassphraseError
-from shore.cli import bench, check, demo, docs, identify, keygen, shore, sim, tune
+from shore.cli import bench, check, demo, docs, identify, init, keygen, shore, sim, tune
 from shore.cli.demo import DemoError
+from shore.cli.init_profile import InitError
 
 
 class UsageError(Exception):
@@ -30,7 +31,7 @@ def build_parser() -> argparse.ArgumentParser:
         "shore station.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for module in (check, keygen, sim, bench, tune, identify, shore, demo, docs):
+    for module in (check, init, keygen, sim, bench, tune, identify, shore, demo, docs):
         module.register(sub)
     return parser
 
@@ -51,6 +52,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         UsageError,
         SimulationDiverged,
         DemoError,
+        InitError,
     ) as exc:
         print(f"tankpilot: {exc}", file=sys.stderr)
         return 2
