@@ -204,3 +204,40 @@ def test_physically_impossible_particulars_refused() -> None:
         loads_config(
             _model_with({"roll_gyradius_m = 0.508": "roll_gyradius_m = 0.9"}), ModelProfile
         )
+
+
+@pytest.mark.parametrize(
+    ("edit", "needed", "way", "reach"),
+    [
+        # the issue's case: 20 µs per rps to 30 rps is 2100 µs against max_us = 2000
+        (
+            {"us_per_rps = 18.0": "us_per_rps = 20.0", "max_rps = 25.0": "max_rps = 30.0"},
+            "2125",
+            "ahead",
+            "23.75",
+        ),
+        # astern, the same slope from neutral down: 1500 − 25 − 18·25 = 1025 µs < min_us 1200
+        (
+            {
+                "min_us = 1000.0\nmax_us = 2000.0\nreverse": (
+                    "min_us = 1200.0\nmax_us = 2000.0\nreverse"
+                )
+            },
+            "1025",
+            "astern",
+            "15.28",
+        ),
+    ],
+)
+def test_an_esc_that_cannot_reach_max_rps_is_refused(
+    edit: dict[str, str], needed: str, way: str, reach: str
+) -> None:
+    """As the rudder servo's travel is: the ESC pulse of ±max_rps within its end stops."""
+    with pytest.raises(ConfigError) as info:
+        loads_config(_model_with(edit), ModelProfile, source="kvlcc2.toml")
+    msg = str(info.value)
+    assert f"propeller.max_rps = 25 {way}" in msg or f"propeller.max_rps = 30 {way}" in msg
+    assert f"needs an ESC pulse of {needed} µs" in msg and f"max_rps ≤ {reach}" in msg
+    # the same calibration reaching its top rate passes
+    ok = {"us_per_rps = 18.0": "us_per_rps = 15.0"}
+    assert loads_config(_model_with(ok), ModelProfile).actuators.esc.us_per_rps == 15.0

@@ -73,6 +73,20 @@ class ModelProfile(ConfigModel):
                     f"rudder travel ±{self.rudder.max_deg}° needs a pulse of {pulse:.0f} µs, "
                     f"outside actuators.rudder_servo [{servo.min_us}, {servo.max_us}] µs"
                 )
+        # the ESC must reach the propeller's top rate inside its pulse limits (ahead, and
+        # astern when it may reverse), or the actuators would clip what the speed loop asks
+        esc, top = self.actuators.esc, self.propeller.max_rps
+        sides = ((1.0, "ahead"), (-1.0, "astern")) if esc.reverse_allowed else ((1.0, "ahead"),)
+        for sign, way in sides:
+            pulse = esc.unclipped_pulse_us(sign * top)
+            if not esc.min_us <= pulse <= esc.max_us:
+                span_us = esc.max_us - esc.neutral_us if sign > 0 else esc.neutral_us - esc.min_us
+                reach = (span_us - esc.deadband_us) / esc.us_per_rps
+                raise ValueError(
+                    f"propeller.max_rps = {top:g} {way} needs an ESC pulse of {pulse:.0f} µs, "
+                    f"outside actuators.esc [{esc.min_us:g}, {esc.max_us:g}] µs (allowed: "
+                    f"max_rps ≤ {reach:.4g}, or a smaller us_per_rps or deadband_us)"
+                )
         # radii of gyration beyond these are not a ship (k_zz ≈ 0.25 L and k_xx ≈ 0.4 B are
         # usual; ITTC 7.5-02-07-04.1 and SIMMAN 2008 data)
         if self.hull.yaw_gyradius_m >= 0.5 * self.hull.length_pp_m:
