@@ -50,9 +50,7 @@ def test_a_new_hull_checks_runs_within_b_over_10_and_arms(
     path = _init(tmp_path, name, L, B, d, cb)
     text = path.read_text(encoding="utf-8")
     # every value line says where its value comes from
-    values = [
-        ln for ln in text.splitlines() if "=" in ln and not ln.startswith(("#", "name", "desc"))
-    ]
+    values = [ln for ln in text.splitlines() if "=" in ln and not ln.startswith("#")]
     assert values and all("#" in ln for ln in values), [ln for ln in values if "#" not in ln]
     data = tomllib.loads(text)
     assert "hydrodynamics" not in data  # left to the estimate from the particulars

@@ -352,8 +352,8 @@ def model_draft(p: Particulars) -> ModelDraft:
         "known, then re-run `tankpilot tune` for the gains.",
     )
     top: list[Entry] = [
-        ("name", p.name, ""),
-        ("description", f"{p.name}: L {p.length_m:g} m, C_b {p.cb:g} (tankpilot init)", ""),
+        ("name", p.name, "given (NAME)"),
+        ("description", f"{p.name}: L {p.length_m:g} m, C_b {p.cb:g}", "free text: say what it is"),
         ("illustrative", True, "true until the values marked TO MEASURE are measured"),
     ]
     return ModelDraft(profile, _render(header, top, sections), nomoto)
@@ -388,8 +388,8 @@ def tank_draft(d: TankDimensions) -> tuple[Tank, str]:
         )
     zone_end = min(20.0, 0.2 * d.length_m)
     top: list[Entry] = [
-        ("name", d.name, ""),
-        ("description", f"{d.name}: {d.length_m:g} × {d.width_m:g} × {d.depth_m:g} m", ""),
+        ("name", d.name, "given (NAME)"),
+        ("description", f"{d.name}: {d.length_m:g} × {d.width_m:g} × {d.depth_m:g} m", "free text"),
         ("illustrative", True, "true until the values marked TO MEASURE are surveyed"),
         ("width_m", d.width_m, "given (--width), at the waterline"),
         ("length_m", d.length_m, "given (--length), from the LRF end"),
