@@ -30,8 +30,11 @@ lint: venv
 typecheck: venv
 	$(BIN)/mypy
 
+# TEST_WORKERS: pytest-xdist workers (2 for a 2-core machine; 0 runs the suite in one process)
+TEST_WORKERS ?= 2
+
 test: lint typecheck
-	$(BIN)/pytest
+	$(BIN)/pytest -n $(TEST_WORKERS) --dist loadgroup
 
 # the tests without lint and types, for a quick loop while editing
 test-fast: venv

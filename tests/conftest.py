@@ -43,9 +43,45 @@ def review_dir(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPath
     return path
 
 
-def pytest_terminal_summary(terminalreporter: Any, config: pytest.Config) -> None:
-    path = config.stash.get(REVIEW_DIR_KEY, None)
+#: The review folders of the suite's xdist workers, as each reported it when it finished.
+WORKER_REVIEW_DIRS_KEY = pytest.StashKey[list[Path]]()
+
+
+def pytest_sessionfinish(session: pytest.Session) -> None:
+    """In an xdist worker: hand the review folder to the controller, which prints it."""
+    path = session.config.stash.get(REVIEW_DIR_KEY, None)
+    workeroutput = getattr(session.config, "workeroutput", None)
+    if path is not None and workeroutput is not None:
+        workeroutput["review_dir"] = str(path)
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node: Any, error: Any) -> None:
+    """In the xdist controller: keep each worker's review folder for the summary."""
+    path = getattr(node, "workeroutput", {}).get("review_dir")
     if path is not None:
+        node.config.stash.setdefault(WORKER_REVIEW_DIRS_KEY, []).append(Path(path))
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
+    """``-n auto`` means two workers at most: the real-time tests each keep a virtual boat
+    busy, and more of them at once than cores only makes them slower."""
+    return min(2, os.cpu_count() or 1)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The browser tests share one worker (``--dist loadgroup``): one headless Chromium at a
+    time, as a live page costs about a core."""
+    for item in items:
+        if item.get_closest_marker("browser") is not None:
+            item.add_marker(pytest.mark.xdist_group("browser"))
+
+
+def pytest_terminal_summary(terminalreporter: Any, config: pytest.Config) -> None:
+    own = config.stash.get(REVIEW_DIR_KEY, None)
+    paths = ([own] if own is not None else []) + config.stash.get(WORKER_REVIEW_DIRS_KEY, [])
+    for path in paths:
         names = sorted(str(p.relative_to(path)) for p in path.rglob("*.png"))
         terminalreporter.write_sep("-", "figures at report size, for review")
         terminalreporter.write_line(f"{path}: {', '.join(names)}")
