@@ -34,7 +34,7 @@ typecheck: venv
 TEST_WORKERS ?= 2
 
 test: lint typecheck
-	$(BIN)/pytest -n $(TEST_WORKERS) --dist loadgroup
+	$(BIN)/pytest -n $(TEST_WORKERS) --dist loadgroup --durations=25
 
 # the tests without lint and types, for a quick loop while editing
 test-fast: venv
