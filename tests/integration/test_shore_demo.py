@@ -4,9 +4,10 @@ driven over HTTP and the live WebSocket as an operator would.
 
 One complete run: create, setpoints, arm, start, a speed change while running, the braking
 stop at the run's end, the onboard log downloaded and merged; every download format checked
-against the onboard log (columns, units in the headers, sample counts). Then the same with
-10 % of the radio's frames lost: the merged archive still holds every onboard sample.
-Ctrl-C ends every process the demo started.
+against the onboard log (columns, units in the headers, sample counts). Then a run the
+operator disarms while it runs: a braking stop, and the merged archive holds every onboard
+sample. (A run with 10 % of the radio's frames lost and bit errors is
+tests/integration/test_demo_headless.py's.) Ctrl-C ends every process the demo started.
 """
 
 from __future__ import annotations
@@ -288,17 +289,14 @@ def abort_while_armed(d: Demo, c: httpx.Client) -> None:
     assert "Abort: accepted" in texts and done["log"]["size_bytes"] > 0
 
 
-def test_merged_archive_holds_every_onboard_sample_with_10_percent_loss(tmp_path: Path) -> None:
-    with (
-        demo(tmp_path, "--radio-loss", "0.1") as d,
-        httpx.Client(base_url=d.url, timeout=60.0) as c,
-    ):
+def test_an_operator_disarm_while_running_is_a_braking_stop_and_the_archive_is_whole(
+    tmp_path: Path,
+) -> None:
+    with demo(tmp_path) as d, httpx.Client(base_url=d.url, timeout=60.0) as c:
         run = one_run(d, c, speed_change=False, disarm=True)
         rid = run["id"]
         log = read_run_log(c.get(f"/api/runs/{rid}/log.bin").content)
         assert log.loss.intact
-        # the radio did lose frames: the boat counted the shore's that never came
-        assert int(log.columns("link_stats")["rx_lost"].max()) > 0
         sections = read_csv_sections(c.get(f"/api/runs/{rid}/data.csv").text)
         for name in log.names():
             assert len(sections[name][1]) == log.count(name), name
