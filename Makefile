@@ -33,8 +33,13 @@ typecheck: venv
 # TEST_WORKERS: pytest-xdist workers (2 for a 2-core machine; 0 runs the suite in one process)
 TEST_WORKERS ?= 2
 
+# the suite on the workers, then the tests marked alone (real-time latencies of a boat
+# process) with the machine to themselves; it fails if either part fails
 test: lint typecheck
-	$(BIN)/pytest -n $(TEST_WORKERS) --dist loadgroup --durations=25
+	@status=0; \
+	$(BIN)/pytest -n $(TEST_WORKERS) --dist loadgroup -m 'not alone' --durations=25 || status=$$?; \
+	$(BIN)/pytest -m alone --durations=5 || status=$$?; \
+	exit $$status
 
 # the tests without lint and types, for a quick loop while editing
 test-fast: venv

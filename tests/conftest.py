@@ -71,11 +71,15 @@ def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """The browser tests share one worker (``--dist loadgroup``): one headless Chromium at a
-    time, as a live page costs about a core."""
+    """How ``make test``'s workers share the tests (``--dist loadgroup``): the tests of one
+    file go to one worker, so a module's costly fixture (the failsafe matrix, a rehearsal
+    campaign) is made once, not once per worker; the browser tests all share one worker, one
+    headless Chromium at a time, as a live page costs about a core."""
     for item in items:
         if item.get_closest_marker("browser") is not None:
             item.add_marker(pytest.mark.xdist_group("browser"))
+        else:
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::", 1)[0]))
 
 
 def pytest_terminal_summary(terminalreporter: Any, config: pytest.Config) -> None:

@@ -36,6 +36,10 @@ from shared.telemetry import RunState, StopReason
 from tests.integration.gcs import GCS_COMPONENT, GCS_SYSTEM, ScriptedGcs
 from tests.integration.support import BoatFiles, cols, event_texts, interpolate, sim_boat_files
 
+#: The campaign checks the latencies of a real-time process (LRF stamps, rudder commands
+#: reaching the tank within tens of ms): make test runs it after the rest, on a quiet machine.
+pytestmark = pytest.mark.alone
+
 SPEEDUP = 1.0  # real time: at 2x a busy 2-core machine starved the virtual tank of 250 ms
 #: The link's byte rate for this test (link.baud): UDP on one machine carries far more than a
 #: radio, and a fast link keeps the log download short. The radio's own budget is measured
