@@ -14,8 +14,7 @@ import hashlib
 import signal
 import subprocess
 import sys
-import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,7 +28,7 @@ from shared.protocol.signing import write_key_file
 from shore.api.app import build_app
 from shore.cli.demo import TANK, seed_store
 from shore.runs.ground import LINK_ERRORS, ground_station
-from tests.integration.support import BoatFiles, sim_boat_files
+from tests.integration.support import BoatFiles, sim_boat_files, wait_for
 from tests.postgres import PostgresServer
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(600)]
@@ -49,17 +48,6 @@ RUN_S = 300.0
 class Boat:
     files: BoatFiles
     proc: subprocess.Popen[bytes]
-
-
-def wait_for(what: str, check: Callable[[], Any], timeout_s: float) -> Any:
-    deadline = time.monotonic() + timeout_s
-    while True:
-        got = check()
-        if got:
-            return got
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}")
-        time.sleep(0.25)
 
 
 @pytest.fixture

@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 from fastapi.testclient import TestClient
 
+from onboard.twin.sim_twin import SimTwin
 from shared.config import loads_config
 from shared.config.builtin import resolve_model_path, resolve_tank_path
 from shared.config.shore import ShoreConfig, resolve_shore_paths
@@ -40,6 +41,17 @@ def seeded(client: TestClient) -> tuple[TestClient, int, int]:
     t = client.post("/api/tanks", content=TANK_TOML, headers=TOML)
     assert m.status_code == 201 and t.status_code == 201, (m.text, t.text)
     return client, m.json()["id"], t.json()["id"]
+
+
+@pytest.fixture
+def twin_client(tmp_path: Path) -> Iterator[tuple[TestClient, int, int]]:
+    """A station with the twin (the virtual tank's ``SimTwin``), the trawler and the ETSIN
+    tank stored: (client, model id, tank id)."""
+    with TestClient(build_app(station_config(tmp_path), TOKEN, twin=SimTwin())) as c:
+        m = c.post("/api/models", content=TRAWLER_TOML, headers=TOML)
+        t = c.post("/api/tanks", content=TANK_TOML, headers=TOML)
+        assert m.status_code == 201 and t.status_code == 201, (m.text, t.text)
+        yield c, m.json()["id"], t.json()["id"]
 
 
 def settings(**kw: object) -> dict[str, object]:

@@ -4,30 +4,17 @@ hull; ``tankpilot identify --run-log`` from the same files."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 from fastapi.testclient import TestClient
 
 from onboard.twin.calibrate import zigzag_nomoto
-from onboard.twin.sim_twin import SimTwin
-from shore.api.app import build_app
 from shore.cli.main import main as cli_main
 from shore.store import logs
 from shore.store import runs as store_runs
 from tests.onboard.twin.support import U, boat, straight_log, teaching_logs
-from tests.shore.api.conftest import AUTH, TANK_TOML, TOKEN, TOML, TRAWLER_TOML, settings
-from tests.shore.api.conftest import station_config as make_config
-
-
-@pytest.fixture
-def twin_client(tmp_path: Path) -> Iterator[tuple[TestClient, int, int]]:
-    with TestClient(build_app(make_config(tmp_path), TOKEN, twin=SimTwin())) as c:
-        m = c.post("/api/models", content=TRAWLER_TOML, headers=TOML)
-        t = c.post("/api/tanks", content=TANK_TOML, headers=TOML)
-        assert m.status_code == 201 and t.status_code == 201, (m.text, t.text)
-        yield c, m.json()["id"], t.json()["id"]
+from tests.shore.api.conftest import AUTH, settings
 
 
 def _run_with_log(c: TestClient, mid: int, tid: int, data: bytes | None) -> int:

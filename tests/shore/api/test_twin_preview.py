@@ -4,29 +4,14 @@ without a twin."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from pathlib import Path
 from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
 
 from onboard.twin.checks import run_check_problems
-from onboard.twin.sim_twin import SimTwin
 from shared.config import RunConfig, load_model, load_tank
-from shore.api.app import build_app
-from tests.shore.api.conftest import AUTH, TANK_TOML, TOKEN, TOML, TRAWLER_TOML, settings
-from tests.shore.api.conftest import station_config as make_config
-
-
-@pytest.fixture
-def twin_client(tmp_path: Path) -> Iterator[tuple[TestClient, int, int]]:
-    """A station with the twin, the trawler and the ETSIN tank stored."""
-    with TestClient(build_app(make_config(tmp_path), TOKEN, twin=SimTwin())) as c:
-        m = c.post("/api/models", content=TRAWLER_TOML, headers=TOML)
-        t = c.post("/api/tanks", content=TANK_TOML, headers=TOML)
-        assert m.status_code == 201 and t.status_code == 201, (m.text, t.text)
-        yield c, m.json()["id"], t.json()["id"]
+from tests.shore.api.conftest import AUTH, TOML, TRAWLER_TOML, settings
 
 
 def _run(c: TestClient, mid: int, tid: int, **kw: object) -> int:
